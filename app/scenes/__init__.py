@@ -1,0 +1,1 @@
+"""Scenes: synthetic test images with ground truth (not the simulator)."""
