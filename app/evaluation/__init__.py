@@ -1,1 +1,1 @@
-"""Evaluation: ground truth and the CONTRACTS.md §3 metric. The only code that reads ground truth."""
+"""Evaluation: ground truth and the CONTRACTS.md §3 metric; the only code that reads truth."""

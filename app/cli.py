@@ -1,0 +1,255 @@
+"""The command line: ``python run.py [subcommand] ...``.
+
+Every error a user can cause (a bad image, a bad config, a malformed file) ends in one line on
+stderr and a non-zero exit status, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+
+from app.errors import InputImageError, TraceError
+
+logger = logging.getLogger("trace")
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SAMPLE = REPO_ROOT / "samples" / "tier3_seed7.jpg"
+
+
+def _parse_point(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y (e.g. 151,470), got {text!r}") from None
+    return x, y
+
+
+def _out_dir(arg: str | None, default: Path) -> Path:
+    out = Path(arg) if arg else default
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
+    return out
+
+
+def cmd_trace(args: argparse.Namespace) -> int:
+    """Trace every cable in one image; write traces.json and overlay.png."""
+    from app.config import load_perception_config
+    from app.image_io import load_image
+    from app.output.overlay import draw_overlay
+    from app.output.traces_json import write_traces
+    from app.perception.pipeline import perceive
+
+    cfg = load_perception_config(args.config)
+    image_path = Path(args.image)
+    rgb = load_image(image_path)
+    h, w = rgb.shape[:2]
+    for x, y in args.starts or ():
+        if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
+            raise InputImageError(f"start point {x:g},{y:g} lies outside the {w}x{h} image")
+    result = perceive(rgb, cfg, starts=args.starts)
+    out = _out_dir(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
+    write_traces(result, image_path.name, out / "traces.json")
+    overlay = draw_overlay(rgb, result)
+    cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
+    if args.debug:
+        dbg = _out_dir(args.debug, out / "debug")
+        cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
+
+    resolved = sum(c.resolved for c in result.cables)
+    paired = len(result.paired_connectors)
+    lines = [
+        f"{image_path.name}: {w}x{h}, cable width {result.cable_width_px:.1f} px, "
+        f"{result.polarity.value.replace('_', ' ')}",
+        f"hubs {len(result.hubs)}, connectors {len(result.connectors)} "
+        f"({paired} paired), cables reported {len(result.cables)} ({resolved} resolved)",
+    ]
+    for cab in result.cables:
+        a, b = cab.connectors
+        end = f"connector {b}" if b is not None else cab.stop.value.replace("_", " ")
+        lines.append(
+            f"  cable {cab.id}: connector {a} -> {end}{'  (resolved)' if cab.resolved else ''}"
+        )
+    t = result.timing_s
+    lines.append(
+        f"time {t['total']:.3f} s (segmentation {t['segmentation']:.3f}, connectors "
+        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}), {t['per_cable']:.3f} s per cable"
+    )
+    for warning in result.warnings:
+        lines.append(f"warning: {warning}")
+    lines.append(f"wrote {out / 'traces.json'} and {out / 'overlay.png'}")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    """Score a traces.json against a scene ground truth (CONTRACTS.md §3)."""
+    from app.evaluation.ground_truth import load_ground_truth, load_predicted_paths
+    from app.evaluation.metric import score_scene
+
+    gt = load_ground_truth(args.ground_truth)
+    predicted = load_predicted_paths(args.traces)
+    score = score_scene(gt, predicted)
+    if args.json:
+        sys.stdout.write(json.dumps(score.to_dict(), indent=2) + "\n")
+        return 0
+    lines = [
+        f"percent correct: {score.percent_correct:.1f}%",
+        f"cables fully correct: {score.cables_fully_correct} of {len(score.cables)}",
+        f"connector pairs correct: {score.pairs_correct} of {len(score.cables)}",
+        f"hallucinated cables: {score.hallucinated} (of {score.n_predicted} predicted paths)",
+    ]
+    for c in score.cables:
+        lines.append(
+            f"  cable {c.cable_id}: {100.0 * c.credit_px / max(c.length_px, 1e-9):5.1f}% "
+            f"(from first end {c.followed_from_first_px:.0f} px, from second end "
+            f"{c.followed_from_second_px:.0f} px, of {c.length_px:.0f} px)"
+        )
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    """Render a synthetic test scene and its ground truth."""
+    from app.scenes.synthetic import render_scene, tier_spec
+
+    spec = tier_spec(args.tier, width=args.width, height=args.height)
+    if args.polarity:
+        import dataclasses
+
+        spec = dataclasses.replace(spec, polarity=args.polarity)
+    scene = render_scene(spec, seed=args.seed)
+    out = _out_dir(args.out, REPO_ROOT / "runs" / "scenes")
+    stem = f"tier{args.tier}_seed{args.seed}"
+    image_path = out / f"{stem}.{args.format}"
+    cv2.imwrite(
+        str(image_path),
+        cv2.cvtColor(scene.image, cv2.COLOR_RGB2BGR),
+        [cv2.IMWRITE_JPEG_QUALITY, 92],
+    )
+    (out / f"{stem}.json").write_text(json.dumps(scene.ground_truth) + "\n", "utf-8")
+    sys.stdout.write(f"wrote {image_path} and {out / (stem + '.json')}\n")
+    return 0
+
+
+def cmd_bench_perception(args: argparse.Namespace) -> int:
+    """Benchmark perception over generated scenes: percent correct and time per cable."""
+    from app.evaluation.perception_bench import run_perception_bench
+
+    table = run_perception_bench(
+        tiers=args.tiers,
+        per_tier=args.per_tier,
+        seed=args.seed,
+        width=args.width,
+        height=args.height,
+        config_path=args.config,
+        samples_dir=args.samples,
+        out_dir=Path(args.out) if args.out else None,
+    )
+    sys.stdout.write(table + "\n")
+    return 0
+
+
+def _tiers(text: str) -> list[int]:
+    try:
+        tiers = [int(t) for t in text.split(",") if t.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected tiers like 1,2,3,4, got {text!r}") from None
+    if not tiers or any(t not in (1, 2, 3, 4) for t in tiers):
+        raise argparse.ArgumentTypeError(f"tiers are 1 to 4, got {text!r}")
+    return tiers
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="run.py",
+        description="TRACE: trace every monochrome cable in an overhead image.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command")
+
+    p = sub.add_parser("trace", help="trace every cable in one image")
+    p.add_argument("image", help="the overhead RGB image (PNG, JPEG, TIFF, ...)")
+    p.add_argument("--out", help="output folder (default: runs/trace-<image name>)")
+    p.add_argument(
+        "--starts",
+        nargs="+",
+        type=_parse_point,
+        metavar="X,Y",
+        help="trace from these points instead of the connectors found in the image",
+    )
+    p.add_argument("--config", help="a perception YAML overriding robot_config/perception.yaml")
+    p.add_argument(
+        "--debug",
+        nargs="?",
+        const="",
+        metavar="DIR",
+        help="also write intermediate images (default: OUT/debug)",
+    )
+    p.set_defaults(func=cmd_trace)
+
+    p = sub.add_parser("score", help="score traces.json against a scene's ground truth")
+    p.add_argument("ground_truth", help="scene.json (CONTRACTS.md §2)")
+    p.add_argument("traces", help="traces.json (CONTRACTS.md §1)")
+    p.add_argument("--json", action="store_true", help="print the full score as JSON")
+    p.set_defaults(func=cmd_score)
+
+    p = sub.add_parser("scene", help="render a synthetic test scene with ground truth")
+    p.add_argument("--tier", type=int, choices=(1, 2, 3, 4), default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--width", type=int, default=1920)
+    p.add_argument("--height", type=int, default=1080)
+    p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"))
+    p.add_argument("--format", choices=("png", "jpg"), default="png")
+    p.add_argument("--out", help="output folder (default: runs/scenes)")
+    p.set_defaults(func=cmd_scene)
+
+    p = sub.add_parser(
+        "bench-perception", help="percent correct and time per cable over generated scenes"
+    )
+    p.add_argument("--tiers", type=_tiers, default=[1, 2, 3, 4])
+    p.add_argument("--per-tier", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--width", type=int, default=1920)
+    p.add_argument("--height", type=int, default=1080)
+    p.add_argument("--config", help="a perception YAML overriding the default")
+    p.add_argument("--samples", help="also score the scenes (image + JSON pairs) in this folder")
+    p.add_argument("--out", help="write bench_perception.json here")
+    p.set_defaults(func=cmd_bench_perception)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    if args.command is None:
+        # Until the closed-loop episode lands, the main job traces the sample the repo ships.
+        args = parser.parse_args(["trace", str(DEFAULT_SAMPLE)])
+    started = time.perf_counter()
+    try:
+        code = args.func(args)
+    except TraceError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+    except Exception as exc:  # a defect, not a user error: still one line, details on -v
+        logger.debug("internal error", exc_info=True)
+        sys.stderr.write(f"internal error: {type(exc).__name__}: {exc} (run with -v for details)\n")
+        return 3
+    logger.debug("%s finished in %.2f s", args.command, time.perf_counter() - started)
+    return code

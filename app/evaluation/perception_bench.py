@@ -1,0 +1,152 @@
+"""The perception benchmark: percent correct and time per cable over generated scenes.
+
+``python run.py bench-perception`` renders ``per_tier`` seeded scenes per tier with the
+project's own test-scene generator (app/scenes/synthetic.py), traces each with the full
+perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
+table: percent correct (mean and standard deviation), scenes with every connector found (no
+missing, no invented one), cables fully correct, hallucinated paths, and time per cable by
+stage. Optional ``samples_dir`` adds a row for a folder of foreign scenes (image + JSON pairs).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from app.config import PerceptionConfig, load_perception_config
+from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
+from app.evaluation.metric import score_scene, start_radius_px
+from app.image_io import load_image
+from app.perception.pipeline import PerceptionResult, perceive
+
+logger = logging.getLogger(__name__)
+
+STAGES = ("segmentation", "connectors", "tracing", "total")
+
+
+@dataclass
+class RowStats:
+    """Accumulated results of one benchmark row (a tier, or a folder of samples)."""
+
+    name: str
+    percents: list[float] = field(default_factory=list)
+    connectors_exact: int = 0
+    cables_full: int = 0
+    cables: int = 0
+    hallucinated: int = 0
+    crossings: list[int] = field(default_factory=list)
+    stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
+
+    def add(self, gt: SceneGroundTruth, result: PerceptionResult) -> float:
+        score = score_scene(gt, [c.path for c in result.cables])
+        self.percents.append(score.percent_correct)
+        self.cables += len(gt.cables)
+        self.cables_full += score.cables_fully_correct
+        self.hallucinated += score.hallucinated
+        self.crossings.append(gt.crossings)
+        self.connectors_exact += int(connectors_match(gt, result))
+        for stage in STAGES:
+            per = result.timing_s[stage] / max(1, len(gt.cables))
+            self.stage_s_per_cable.setdefault(stage, []).append(per)
+        return score.percent_correct
+
+
+def connectors_match(gt: SceneGroundTruth, result: PerceptionResult) -> bool:
+    """Every true connector found (within the metric's start radius) and none invented."""
+    true = np.array([end for c in gt.cables for end in (c.path[0], c.path[-1])], np.float64)
+    found = np.array([c.xy for c in result.connectors], np.float64).reshape(-1, 2)
+    if len(found) != len(true):
+        return False
+    if len(true) == 0:
+        return True
+    r = start_radius_px(gt.cable_width_px, gt.px_per_cm)
+    d = np.linalg.norm(true[:, None, :] - found[None, :, :], axis=2)
+    return bool((d.min(axis=1) <= r).all() and (d.min(axis=0) <= r).all())
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    if not sys.stderr.isatty():
+        return
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _format_table(rows: list[RowStats]) -> str:
+    head = (
+        "| scenes | n | percent correct | connectors exact | cables fully correct | "
+        "hallucinated | crossings | seg s/cable | conn s/cable | trace s/cable | total s/cable |"
+    )
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        p = np.array(r.percents) if r.percents else np.zeros(1)
+        t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
+        lines.append(
+            f"| {r.name} | {len(r.percents)} | {p.mean():.1f} ± {p.std():.1f} | "
+            f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
+            f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
+            f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
+            f"{t.get('tracing', 0):.3f} | {t.get('total', 0):.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def run_perception_bench(
+    tiers: list[int],
+    per_tier: int,
+    seed: int,
+    width: int = 1920,
+    height: int = 1080,
+    config_path: str | None = None,
+    samples_dir: str | None = None,
+    out_dir: Path | None = None,
+    cfg: PerceptionConfig | None = None,
+) -> str:
+    """Run the benchmark; return the printed table (and write JSON to ``out_dir``)."""
+    from app.scenes.synthetic import render_scene, tier_spec
+
+    cfg = cfg or load_perception_config(config_path)
+    rows: list[RowStats] = []
+    total = len(tiers) * per_tier
+    done = 0
+    started = time.perf_counter()
+    for tier in tiers:
+        row = RowStats(name=f"tier {tier} ({width}x{height})")
+        for k in range(per_tier):
+            scene_seed = seed * 100_003 + tier * 1_000 + k
+            scene = render_scene(tier_spec(tier, width=width, height=height), seed=scene_seed)
+            gt = SceneGroundTruth.from_dict(scene.ground_truth, source=f"tier{tier}/{scene_seed}")
+            pct = row.add(gt, perceive(scene.image, cfg))
+            logger.info("tier %d seed %d: %.1f%%", tier, scene_seed, pct)
+            done += 1
+            _progress(done, total, "bench")
+        rows.append(row)
+    if samples_dir:
+        row = RowStats(name=f"samples: {Path(samples_dir).name}")
+        for gt_path in sorted(Path(samples_dir).glob("*.json")):
+            image = next(
+                (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),
+                None,
+            )
+            if image is None:
+                continue
+            row.add(load_ground_truth(gt_path), perceive(load_image(image), cfg))
+        rows.append(row)
+    table = _format_table(rows)
+    elapsed = time.perf_counter() - started
+    table += f"\n(seed {seed}, {elapsed:.0f} s wall, single process)"
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "bench_perception.json").write_text(
+            json.dumps({"seed": seed, "rows": [asdict(r) for r in rows]}, indent=1) + "\n"
+        )
+    return table

@@ -1,0 +1,82 @@
+"""The overlay picture: the image with each cable in its own colour, hubs outlined, connectors
+numbered, and a marker where each trace stopped (a ring at a connector, a cross elsewhere)."""
+
+from __future__ import annotations
+
+import colorsys
+
+import cv2
+import numpy as np
+
+from app.perception.pipeline import PerceptionResult
+from app.perception.types import StopReason
+
+
+def palette(n: int) -> list[tuple[int, int, int]]:
+    """``n`` well-separated, saturated RGB colours."""
+    golden = 0.618033988749895
+    return [
+        tuple(int(255 * c) for c in colorsys.hsv_to_rgb((0.05 + i * golden) % 1.0, 0.85, 1.0))
+        for i in range(n)
+    ]
+
+
+def draw_overlay(rgb: np.ndarray, result: PerceptionResult) -> np.ndarray:
+    """Return an RGB uint8 overlay of ``result`` on ``rgb`` (the input is not modified)."""
+    h, w = rgb.shape[:2]
+    # Dim the picture so that the traces stand out on light and dark tables alike.
+    out = (rgb.astype(np.float32) * 0.55 + 40).clip(0, 255).astype(np.uint8)
+    unit = max(1.0, min(h, w) / 1080.0)
+    thick = max(2, int(round(max(result.cable_width_px * 0.35, 2 * unit))))
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for hub in result.hubs:
+        cv2.polylines(
+            out,
+            [np.round(hub.corners).astype(np.int32)],
+            True,
+            (90, 160, 255),
+            max(1, int(2 * unit)),
+            cv2.LINE_AA,
+        )
+    colours = palette(max(1, len(result.cables)))
+    for cable, colour in zip(result.cables, colours, strict=False):
+        pts = np.round(cable.path).astype(np.int32).reshape(-1, 1, 2)
+        if len(pts) >= 2:
+            cv2.polylines(out, [pts], False, colour, thick, cv2.LINE_AA)
+        end = tuple(int(v) for v in np.round(cable.path[-1]))
+        r = int(6 * unit)
+        if cable.stop is StopReason.CONNECTOR:
+            cv2.circle(out, end, r, colour, max(1, int(2 * unit)), cv2.LINE_AA)
+        else:
+            cv2.line(
+                out,
+                (end[0] - r, end[1] - r),
+                (end[0] + r, end[1] + r),
+                (255, 60, 60),
+                max(2, int(2 * unit)),
+                cv2.LINE_AA,
+            )
+            cv2.line(
+                out,
+                (end[0] - r, end[1] + r),
+                (end[0] + r, end[1] - r),
+                (255, 60, 60),
+                max(2, int(2 * unit)),
+                cv2.LINE_AA,
+            )
+    paired = result.paired_connectors
+    for c in result.connectors:
+        xy = tuple(int(v) for v in np.round(c.xy))
+        colour = (255, 255, 255) if c.id in paired else (255, 200, 0)
+        cv2.circle(out, xy, int(4 * unit), colour, -1, cv2.LINE_AA)
+        cv2.putText(
+            out,
+            str(c.id),
+            (xy[0] + int(6 * unit), xy[1] - int(6 * unit)),
+            font,
+            0.6 * unit,
+            colour,
+            max(1, int(1.5 * unit)),
+            cv2.LINE_AA,
+        )
+    return out

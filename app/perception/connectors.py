@@ -1,0 +1,324 @@
+"""Connectors: where each trace starts.
+
+Three sources, in the order the pipeline tries them:
+
+* :func:`connectors_on_hubs`: a connector is where a cable enters a hub. Cable pixels within a
+  thin band around each hub (the plug and the first stretch of cable) form one blob per cable;
+  a blob that runs too far along the hub's border is a cable lying past the hub, not entering it.
+* :func:`free_cable_ends`: without hubs, the tips of the cable mask's skeleton (ignoring the
+  short spurs a skeleton grows at crossings) are where cables end.
+* :func:`connectors_from_points`: the user's own start points (``--starts``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+from skimage.morphology import skeletonize
+
+from app.config import HubConfig
+from app.perception.segmentation import CableMask
+from app.perception.types import Connector, Hub
+
+logger = logging.getLogger(__name__)
+
+_NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
+
+
+def _hub_mask(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
+    """Label image at working scale: 0 = no hub, i + 1 = hub i."""
+    labels = np.zeros(seg.mask.shape, np.int32)
+    for hub in hubs:
+        poly = np.round(seg.to_work(hub.corners)).astype(np.int32)
+        cv2.fillConvexPoly(labels, poly, hub.id + 1)
+    return labels
+
+
+def hub_label_image(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
+    """Public form of the hub label image, for the tracer's stop test."""
+    return _hub_mask(seg, hubs)
+
+
+def _ray_coverage(mask: np.ndarray, start: np.ndarray, heading: float, length: float) -> float:
+    """Fraction of the straight ray from ``start`` along ``heading`` that lies on the mask."""
+    t = np.linspace(0.0, length, max(2, int(length)))
+    xs = np.round(start[0] + t * math.cos(heading)).astype(int)
+    ys = np.round(start[1] + t * math.sin(heading)).astype(int)
+    ok = (xs >= 0) & (ys >= 0) & (xs < mask.shape[1]) & (ys < mask.shape[0])
+    hits = np.zeros(len(t), bool)
+    hits[ok] = mask[ys[ok], xs[ok]] > 0
+    return float(hits.mean())
+
+
+def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> list[Connector]:
+    """One connector per cable entering a hub, numbered hub by hub along each hub's border."""
+    if seg.is_empty or not hubs:
+        return []
+    w = seg.width_work
+    band_px = cfg.contact_band_widths * w
+    labels = _hub_mask(seg, hubs)
+    outside = (labels == 0).astype(np.uint8)
+    dist_out = cv2.distanceTransform(outside, cv2.DIST_L2, 3)
+    near = (dist_out <= band_px) & (seg.mask > 0)
+    n, blob_labels, stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
+    found: list[tuple[int, np.ndarray, float, float]] = []  # (hub, xy_work, heading, score)
+    for i in range(1, n):
+        ys, xs = np.nonzero(blob_labels == i)
+        pts = np.stack([xs, ys], axis=1).astype(np.float64)
+        if len(pts) < 0.5 * w * w:
+            continue
+        d = dist_out[ys, xs]
+        # Which hub: the one the blob's innermost pixels touch.
+        inner = pts[d <= d.min() + 0.5 * w]
+        hub_ids = labels[
+            np.clip(np.round(inner[:, 1]).astype(int), 0, labels.shape[0] - 1),
+            np.clip(np.round(inner[:, 0]).astype(int), 0, labels.shape[1] - 1),
+        ]
+        hub = (
+            _nearest_hub(seg, hubs, inner.mean(axis=0))
+            if not hub_ids.any()
+            else int(np.bincount(hub_ids[hub_ids > 0]).argmax() - 1)
+        )
+        if d.min() > 1.5:
+            continue  # the cable passes near the hub without touching it
+        border = pts
+        extent = float(np.linalg.norm(border.max(axis=0) - border.min(axis=0)))
+        if extent > cfg.max_connector_extent_widths * w:
+            logger.debug(
+                "blob at %s runs %.1f widths along a hub: not a connector",
+                seg.to_image(border.mean(axis=0)),
+                extent / w,
+            )
+            continue
+        xy = border.mean(axis=0)
+        heading = _outward_normal(seg, hubs[hub], xy)
+        score = _ray_coverage(seg.mask, xy, heading, 3.0 * w)
+        found.append((hub, xy, heading, score))
+    found = _merge_close(found, cfg.min_connector_spacing_widths * w)
+    found.sort(key=lambda f: (f[0], f[1][1], f[1][0]))
+    plugs = _plug_blobs(seg, [f[1] for f in found], labels)
+    connectors = []
+    for i, (hub, xy, heading, score) in enumerate(found):
+        exit_xy = None
+        ex = _plug_exit(seg, plugs, i, labels, heading)
+        if ex is not None:
+            exit_work, heading = ex
+            exit_xy = tuple(float(v) for v in seg.to_image(exit_work))
+        connectors.append(
+            Connector(
+                id=i,
+                xy=tuple(float(v) for v in seg.to_image(xy)),
+                heading_rad=heading,
+                hub=hub,
+                score=round(score, 3),
+                exit_xy=exit_xy,
+            )
+        )
+    logger.debug("connectors on hubs: %d", len(connectors))
+    return connectors
+
+
+def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.ndarray):
+    """Label image of the plugs: parts of the mask thicker than a cable, next to each
+    connector (label i + 1 for connector i; 0 elsewhere)."""
+    w = seg.width_work
+    k = max(3, int(round(1.35 * w)) | 1)
+    thick = cv2.morphologyEx(
+        seg.mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
+    )
+    thick[hub_labels > 0] = 0
+    n, comp = cv2.connectedComponents(thick, connectivity=8)
+    plugs = np.zeros(seg.mask.shape, np.int32)
+    r = int(math.ceil(4.0 * w))
+    for i, p in enumerate(points):
+        x, y = int(round(p[0])), int(round(p[1]))
+        x0, y0 = max(0, x - r), max(0, y - r)
+        win = comp[y0 : y + r + 1, x0 : x + r + 1]
+        ys, xs = np.nonzero(win)
+        if len(xs) == 0:
+            continue
+        d2 = (xs + x0 - p[0]) ** 2 + (ys + y0 - p[1]) ** 2
+        j = int(np.argmin(d2))
+        if d2[j] > (1.0 * w) ** 2:
+            continue  # nothing thick at the connector: no plug, the cable starts right there
+        label = win[ys[j], xs[j]]
+        # The plug: that thick component, but only its part near the connector (a crossing
+        # right beside the plug must not be taken for it).
+        sel = (win == label) & (plugs[y0 : y + r + 1, x0 : x + r + 1] == 0)
+        yy, xx = np.nonzero(sel)
+        near = (xx + x0 - p[0]) ** 2 + (yy + y0 - p[1]) ** 2 <= r * r
+        plugs[yy[near] + y0, xx[near] + x0] = i + 1
+    return plugs
+
+
+def _plug_exit(
+    seg: CableMask, plugs: np.ndarray, i: int, hub_labels: np.ndarray, outward: float
+) -> tuple[np.ndarray, float] | None:
+    """Where connector ``i``'s cable leaves its plug, and its heading there; None when the
+    connector has no plug (or no cable leaves it)."""
+    w = seg.width_work
+    r = int(math.ceil(6.0 * w))
+    ys, xs = np.nonzero(plugs == i + 1)
+    if len(xs) == 0:
+        return None
+    cx, cy = float(xs.mean()), float(ys.mean())
+    x0, y0 = max(0, int(cx) - r), max(0, int(cy) - r)
+    x1, y1 = min(plugs.shape[1], int(cx) + r + 1), min(plugs.shape[0], int(cy) + r + 1)
+    own = (plugs[y0:y1, x0:x1] == i + 1).astype(np.uint8)
+    others = (plugs[y0:y1, x0:x1] > 0) & (own == 0)
+    ring = cv2.dilate(own, np.ones((3, 3), np.uint8), iterations=3) & ~cv2.dilate(
+        own, np.ones((3, 3), np.uint8), iterations=1
+    )
+    ring = ring.astype(bool) & (seg.mask[y0:y1, x0:x1] > 0) & (hub_labels[y0:y1, x0:x1] == 0)
+    ring &= ~cv2.dilate(others.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    n, comp, stats, cents = cv2.connectedComponentsWithStats(ring.astype(np.uint8), 8)
+    best: tuple[float, np.ndarray, float] | None = None
+    for j in range(1, n):
+        if stats[j, cv2.CC_STAT_AREA] < 0.5 * w:
+            continue
+        e = np.array([cents[j][0] + x0, cents[j][1] + y0])
+        away = math.atan2(e[1] - cy, e[0] - cx)
+        heading = _longest_run_heading(seg.mask, e, away, w)
+        if heading is None:
+            continue
+        # Prefer the exit that leaves the hub most directly.
+        cost = abs((heading - outward + math.pi) % (2 * math.pi) - math.pi)
+        if best is None or cost < best[0]:
+            best = (cost, e, heading)
+    if best is None:
+        return None
+    return best[1], best[2]
+
+
+def _longest_run_heading(mask: np.ndarray, start: np.ndarray, away: float, w: float):
+    """The direction, within 90 degrees of ``away``, of the longest run of cable from
+    ``start``; None when no run reaches two cable widths."""
+    angles = away + np.radians(np.arange(-90.0, 90.1, 5.0))
+    r = np.arange(1.0, 4.0 * w, 1.0)
+    xs = np.rint(start[0] + np.outer(np.cos(angles), r)).astype(int)
+    ys = np.rint(start[1] + np.outer(np.sin(angles), r)).astype(int)
+    ok = (xs >= 0) & (ys >= 0) & (xs < mask.shape[1]) & (ys < mask.shape[0])
+    on = np.zeros(xs.shape, bool)
+    on[ok] = mask[ys[ok], xs[ok]] > 0
+    run = np.argmin(np.concatenate([on, np.zeros((len(angles), 1), bool)], axis=1), axis=1)
+    if run.max() < 2.0 * w:
+        return None
+    best = np.flatnonzero(run == run.max())
+    return float(angles[best[len(best) // 2]])
+
+
+def arrival_labels(seg: CableMask, connectors: Sequence[Connector], radius_widths: float):
+    """Label image (working scale) of where a trace counts as arriving at each connector
+    (label id + 1): a disc of ``radius_widths`` around it and, for a plug, the stretch from
+    the connector to where its cable leaves the plug."""
+    labels = np.zeros(seg.mask.shape, np.int32)
+    r = max(1, int(round(radius_widths * seg.width_work)))
+    for c in connectors:
+        xy = np.round(seg.to_work(np.array(c.xy))).astype(int)
+        cv2.circle(labels, (int(xy[0]), int(xy[1])), r, c.id + 1, -1)
+        if c.exit_xy is not None:
+            ex = np.round(seg.to_work(np.array(c.exit_xy))).astype(int)
+            cv2.line(labels, (int(xy[0]), int(xy[1])), (int(ex[0]), int(ex[1])), c.id + 1,
+                     max(1, int(round(seg.width_work))))
+            cv2.circle(labels, (int(ex[0]), int(ex[1])), max(1, r // 2), c.id + 1, -1)
+    return labels
+
+
+def _outward_normal(seg: CableMask, hub: Hub, xy: np.ndarray) -> float:
+    """Heading (rad) of the normal of the hub side nearest ``xy``, pointing away from the hub."""
+    corners = seg.to_work(hub.corners)
+    centre = corners.mean(axis=0)
+    best = (math.inf, 0.0)
+    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+        ab = b - a
+        t = float(np.clip(np.dot(xy - a, ab) / max(np.dot(ab, ab), 1e-9), 0.0, 1.0))
+        dist = float(np.linalg.norm(a + t * ab - xy))
+        if dist < best[0]:
+            n = np.array([-ab[1], ab[0]])
+            if np.dot(n, (a + b) / 2 - centre) < 0:
+                n = -n
+            best = (dist, math.atan2(n[1], n[0]))
+    return best[1]
+
+
+def _hub_centre_work(seg: CableMask, hub: Hub) -> np.ndarray:
+    return seg.to_work(hub.corners.mean(axis=0))
+
+
+def _nearest_hub(seg: CableMask, hubs: Sequence[Hub], xy: np.ndarray) -> int:
+    d = [float(np.linalg.norm(_hub_centre_work(seg, h) - xy)) for h in hubs]
+    return int(np.argmin(d))
+
+
+def _merge_close(found, min_spacing: float):
+    """Merge connectors on the same hub closer than ``min_spacing`` (one plug split in two)."""
+    merged: list[tuple[int, np.ndarray, float, float]] = []
+    for f in sorted(found, key=lambda f: -f[3]):
+        if any(m[0] == f[0] and np.linalg.norm(m[1] - f[1]) < min_spacing for m in merged):
+            continue
+        merged.append(f)
+    return merged
+
+
+def free_cable_ends(seg: CableMask, cfg: HubConfig) -> list[Connector]:
+    """The free ends of the cables: skeleton tips whose branch is long enough to be a cable."""
+    if seg.is_empty:
+        return []
+    w = seg.width_work
+    skel = skeletonize(seg.mask > 0).astype(np.uint8)
+    count = cv2.filter2D(skel.astype(np.float32), -1, _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT)
+    tips = np.argwhere((skel > 0) & (count == 1))
+    min_branch = cfg.free_end_min_branch_widths * w
+    ends: list[tuple[np.ndarray, float]] = []
+    for y, x in tips:
+        walked = _walk_branch(skel, count, int(x), int(y), int(math.ceil(min_branch)))
+        if walked is None:
+            continue  # a spur: the branch meets a junction sooner than a cable end would
+        tip = np.array([x, y], np.float64)
+        v = walked - tip
+        ends.append((tip, math.atan2(v[1], v[0])))
+    ends.sort(key=lambda e: (e[0][0], e[0][1]))
+    return [
+        Connector(
+            id=i,
+            xy=tuple(float(v) for v in seg.to_image(tip)),
+            heading_rad=heading,
+            hub=None,
+            score=round(_ray_coverage(seg.mask, tip, heading, 3.0 * w), 3),
+        )
+        for i, (tip, heading) in enumerate(ends)
+    ]
+
+
+def _walk_branch(skel, count, x: int, y: int, steps: int) -> np.ndarray | None:
+    """Follow the skeleton from a tip; the point reached after ``steps`` pixels, or None if a
+    junction (or the branch's other tip) comes first."""
+    h, w = skel.shape
+    prev = (-1, -1)
+    cur = (x, y)
+    for _ in range(steps):
+        cx, cy = cur
+        nxt = None
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                nx, ny = cx + dx, cy + dy
+                if (dx or dy) and 0 <= nx < w and 0 <= ny < h and skel[ny, nx] and (nx, ny) != prev:
+                    if nxt is not None and (abs(nx - nxt[0]) + abs(ny - nxt[1])) > 1:
+                        return None  # two ways on: a junction
+                    nxt = nxt or (nx, ny)
+        if nxt is None or count[nxt[1], nxt[0]] >= 3:
+            return None
+        prev, cur = cur, nxt
+    return np.array(cur, np.float64)
+
+
+def connectors_from_points(points: Sequence[tuple[float, float]]) -> list[Connector]:
+    """The user's start points as connectors (no hub, heading found by the tracer)."""
+    return [
+        Connector(id=i, xy=(float(x), float(y)), heading_rad=None, hub=None, score=1.0)
+        for i, (x, y) in enumerate(points)
+    ]

@@ -1,0 +1,356 @@
+"""The single-cable tracer: follow one cable from a connector by geometric continuity.
+
+A cable is smooth: its heading changes slowly and its curvature even more so. From the current
+point, the tracer predicts the next heading from the current heading and curvature, tests
+candidate headings within ``max_turn_deg`` of the prediction by how much of a look-ahead ray lies
+on the cable mask, and takes the best one after a penalty for bending away from the prediction.
+Where the cable's cross-section has its normal width, the step is recentred on the cable; where
+it is wider (a crossing, a loop, a side-by-side overlap) the tracer does not recentre, keeps the
+curvature it had, and bends more reluctantly, so that it goes straight through steep crossings.
+Short gaps (a few cable widths) are bridged along the predicted heading.
+
+A trace stops at another connector, inside a hub, at the image edge, when the cable is lost,
+when it comes back to a place it passed at the same heading more than ``max_revisits`` times,
+or when it grows longer than all the cable in the mask: every trace ends.
+
+All geometry runs at the segmentation's working scale; the result is in image pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import TracerConfig
+from app.perception.segmentation import CableMask
+from app.perception.types import Connector, StopReason, Trace
+
+_TWO_PI = 2.0 * math.pi
+_HEADING_BINS = 8
+
+
+def _wrap(a: float) -> float:
+    """Angle wrapped to (-pi, pi]."""
+    return (a + math.pi) % _TWO_PI - math.pi
+
+
+@dataclass(frozen=True)
+class _StepChoice:
+    heading: float
+    coverage: float
+
+
+class CableTracer:
+    """Traces cables over one segmented image. Build once per image, call :meth:`trace` per
+    connector."""
+
+    def __init__(
+        self,
+        seg: CableMask,
+        connectors: Sequence[Connector],
+        hub_labels: np.ndarray,
+        arrival_labels: np.ndarray,
+        cfg: TracerConfig,
+    ) -> None:
+        self._seg = seg
+        self._mask = seg.mask
+        self._h, self._w = seg.mask.shape
+        self._hub_labels = hub_labels
+        self._arrival = arrival_labels
+        self._cfg = cfg
+        self._connectors = list(connectors)
+        self._conn_work = (
+            seg.to_work(np.array([c.xy for c in connectors], np.float64))
+            if connectors
+            else np.zeros((0, 2))
+        )
+        self._conn_hub = np.array([-1 if c.hub is None else c.hub for c in connectors], int)
+        w = max(seg.width_work, 1.0)
+        self._width = w
+        self._step = cfg.step_widths * w
+        self._deltas = np.radians(np.linspace(-cfg.max_turn_deg, cfg.max_turn_deg, cfg.n_headings))
+        n_samples = max(4, int(round(cfg.lookahead_widths * w / 1.0)))
+        self._ray_r = np.linspace(0.5 * self._step, cfg.lookahead_widths * w, n_samples)
+        self._ray_weight = np.linspace(1.0, 0.5, n_samples)
+        self._ray_weight /= self._ray_weight.sum()
+        # The sharp-bend search: wider turns, a shorter look-ahead.
+        self._wide_deltas = np.radians(np.arange(-100.0, 100.1, 5.0))
+        n_short = max(3, int(round(1.5 * w)))
+        self._short_r = np.linspace(0.5 * self._step, 1.5 * w, n_short)
+        self._short_weight = np.full(n_short, 1.0 / n_short)
+        half = (cfg.junction_width_ratio + 0.75) * w
+        self._profile = np.arange(-half, half + 1e-9, 0.5)
+        self._centre_index = int(np.argmin(np.abs(self._profile)))
+        # Padding as wide as the longest probe (gap bridging, recovery, cross-sections).
+        self._pad = int(math.ceil((cfg.max_gap_widths + 3.0 + cfg.lookahead_widths) * w)) + 4
+        padded = np.pad(self._mask > 0, self._pad)
+        self._stride = padded.shape[1]
+        self._flat = padded.ravel()
+        cable_length = float(self._mask.sum()) / w
+        self._max_steps = int(cfg.max_length_factor * cable_length / self._step) + 50
+
+    # -- sampling -------------------------------------------------------------------------
+    def _on_mask(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Mask lookup at (rounded) working coordinates; the padded border reads as no cable.
+
+        Every probe lies within ``self._pad`` of a point inside the image, so no bounds check
+        is needed."""
+        p = self._pad
+        idx = (np.rint(ys).astype(np.intp) + p) * self._stride + (np.rint(xs).astype(np.intp) + p)
+        return self._flat.take(idx)
+
+    def _inside(self, x: float, y: float) -> bool:
+        return -0.5 <= x <= self._w - 0.5 and -0.5 <= y <= self._h - 0.5
+
+    def _best_heading(
+        self,
+        x: float,
+        y: float,
+        heading: float,
+        curvature: float,
+        bend_weight: float,
+        sharp: bool = False,
+    ) -> _StepChoice:
+        """The best next heading: each candidate turns by delta now and then bends on with the
+        current curvature; its look-ahead arc is scored by how much of it lies on cable."""
+        deltas, r, weight = (
+            (self._wide_deltas, self._short_r, self._short_weight)
+            if sharp
+            else (self._deltas, self._ray_r, self._ray_weight)
+        )
+        phi0 = heading + deltas  # heading right after the turn
+        k = 0.0 if sharp else curvature
+        if abs(k) < 1e-4:
+            xs = x + np.outer(np.cos(phi0), r)
+            ys = y + np.outer(np.sin(phi0), r)
+        else:
+            phi = phi0[:, None] + k * r[None, :]
+            xs = x + (np.sin(phi) - np.sin(phi0)[:, None]) / k
+            ys = y - (np.cos(phi) - np.cos(phi0)[:, None]) / k
+        coverage = self._on_mask(xs, ys) @ weight
+        score = coverage - bend_weight * deltas**2
+        i = int(np.argmax(score))
+        # The heading of the chord over the first step, so that the step follows the arc.
+        return _StepChoice(float(phi0[i] + 0.5 * k * self._step), float(coverage[i]))
+
+    def _recover(self, x: float, y: float, heading: float, recent: np.ndarray) -> float | None:
+        """After losing the cable: is there a hairpin? The continuation may point almost
+        backwards, beside the stretch just traced; look all round, away from that stretch."""
+        w = self._width
+        angles = heading + np.radians(np.arange(-175.0, 176.0, 5.0))
+        r = np.linspace(0.75 * w, 2.5 * w, 6)
+        xs = x + np.outer(np.cos(angles), r)
+        ys = y + np.outer(np.sin(angles), r)
+        ok = self._on_mask(xs, ys).mean(axis=1) >= 0.85
+        if len(recent) and ok.any():
+            # The far end of each ray must not lie on the cable just traced.
+            ends = np.stack([xs[:, -1], ys[:, -1]], axis=1)
+            d = np.min(np.linalg.norm(ends[:, None, :] - recent[None, :, :], axis=2), axis=1)
+            ok &= d > 0.9 * w
+        if not ok.any():
+            return None
+        turns = np.abs(angles - heading)
+        return float(angles[np.flatnonzero(ok)[np.argmin(turns[ok])]])
+
+    def _cross_section(self, x: float, y: float, heading: float) -> tuple[float, float] | None:
+        """(offset of the cable's centre along the normal, cable width there), or None when
+        no cable is under the point."""
+        nx, ny = -math.sin(heading), math.cos(heading)
+        on = self._on_mask(x + nx * self._profile, y + ny * self._profile)
+        c = self._centre_index
+        if not on[c]:
+            hits = np.flatnonzero(on)
+            if len(hits) == 0:
+                return None
+            c = int(hits[np.argmin(np.abs(hits - self._centre_index))])
+        # The run of cable pixels through c.
+        lo = c
+        while lo > 0 and on[lo - 1]:
+            lo -= 1
+        hi = c
+        while hi < len(on) - 1 and on[hi + 1]:
+            hi += 1
+        offset = 0.5 * (self._profile[lo] + self._profile[hi])
+        width = self._profile[hi] - self._profile[lo] + 0.5
+        if lo == 0 or hi == len(on) - 1:
+            width = math.inf  # the run leaves the profile: wider than any single cable
+        return float(offset), float(width)
+
+    def _bridge_gap(self, x: float, y: float, predicted: float) -> tuple[float, float] | None:
+        """The nearest point ahead, across a short gap, where the cable continues."""
+        w = self._width
+        max_gap = self._cfg.max_gap_widths * w
+        if max_gap <= self._step:
+            return None
+        dists = np.arange(self._step, max_gap + 1e-9, 0.5 * w)
+        angles = predicted + np.radians(np.array([0.0, -8.0, 8.0, -16.0, 16.0]))
+        for d in dists:
+            xs = x + d * np.cos(angles)
+            ys = y + d * np.sin(angles)
+            hits = self._on_mask(xs, ys)
+            for k in np.flatnonzero(hits):
+                # The cable must go on beyond the landing point, roughly the same way.
+                a = angles[k]
+                r = np.linspace(0.5 * w, 2.0 * w, 4)
+                ahead = self._on_mask(xs[k] + r * math.cos(a), ys[k] + r * math.sin(a))
+                if ahead.mean() >= 0.75:
+                    return float(xs[k]), float(ys[k])
+        return None
+
+    def _initial_heading(self, x: float, y: float) -> float | None:
+        """For a start point without a known heading: the direction with the longest run of
+        cable from the point."""
+        angles = np.radians(np.arange(0.0, 360.0, 5.0))
+        r = np.arange(1.0, 4.0 * self._width, 1.0)
+        on = self._on_mask(x + np.outer(np.cos(angles), r), y + np.outer(np.sin(angles), r))
+        run = np.argmin(np.concatenate([on, np.zeros((len(angles), 1), bool)], axis=1), axis=1)
+        if run.max() < 0.5 * len(r):
+            return None
+        best = np.flatnonzero(run == run.max())
+        # Several directions tie (a wide stretch of cable): take the middle of the widest group.
+        return float(angles[best[len(best) // 2]])
+
+    def _snap_to_cable(self, x: float, y: float) -> tuple[float, float] | None:
+        """The nearest cable pixel within two cable widths, or None."""
+        r = int(math.ceil(2.0 * self._width))
+        x0, y0 = max(0, int(x) - r), max(0, int(y) - r)
+        win = self._mask[y0 : int(y) + r + 1, x0 : int(x) + r + 1]
+        ys, xs = np.nonzero(win)
+        if len(xs) == 0:
+            return None
+        d = (xs + x0 - x) ** 2 + (ys + y0 - y) ** 2
+        i = int(np.argmin(d))
+        if d[i] > r * r:
+            return None
+        return float(xs[i] + x0), float(ys[i] + y0)
+
+    # -- the trace ------------------------------------------------------------------------
+    def trace(self, connector: Connector) -> Trace:
+        """Trace the cable that starts at ``connector``."""
+        cfg = self._cfg
+        w = self._width
+        start_xy = tuple(float(v) for v in self._seg.to_work(np.array(connector.xy)))
+        points = [start_xy]
+        if connector.exit_xy is not None:
+            x, y = (float(v) for v in self._seg.to_work(np.array(connector.exit_xy)))
+            points.append((x, y))
+        else:
+            x, y = start_xy
+            if not self._on_mask(np.array([x]), np.array([y]))[0]:
+                snapped = self._snap_to_cable(x, y)
+                if snapped is None:
+                    return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
+                x, y = snapped
+                points.append((x, y))
+        heading = connector.heading_rad
+        if heading is None:
+            heading = self._initial_heading(x, y)
+            if heading is None:
+                return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
+        curvature = 0.0
+        visits: dict[tuple[int, int, int], int] = {}
+        travelled = 0.0
+        arrive = cfg.arrive_radius_widths * w
+        # A cable is much longer than the spacing of a hub's plugs: a trace cannot end at a
+        # connector right after it set out (it would be a jump to the neighbouring plug).
+        min_travel = max(2.0 * arrive, cfg.min_cable_widths * w)
+        in_junction_prev = False
+        for _ in range(self._max_steps):
+            predicted = heading + 0.5 * curvature * self._step
+            bend = cfg.bend_weight * (4.0 if in_junction_prev else 1.0)
+            choice = self._best_heading(x, y, heading, curvature, bend)
+            if choice.coverage < cfg.min_coverage:
+                # A bend sharper than one step allows (a tight loop, a cable leaving its plug).
+                sharp = self._best_heading(
+                    x, y, heading, curvature, 0.1 * cfg.bend_weight, sharp=True
+                )
+                if sharp.coverage >= 0.9:
+                    choice = sharp
+            if choice.coverage < cfg.min_coverage and self._bridge_gap(x, y, predicted) is None:
+                recent = np.array(points[-int(8 * w / self._step) - 1 :], np.float64)
+                back = self._recover(x, y, heading, recent)
+                if back is not None:
+                    choice = _StepChoice(back, 1.0)
+                    curvature = 0.0
+            if choice.coverage >= cfg.min_coverage:
+                nx = x + self._step * math.cos(choice.heading)
+                ny = y + self._step * math.sin(choice.heading)
+            else:
+                landing = self._bridge_gap(x, y, predicted)
+                if landing is None:
+                    return self._result(connector, points, StopReason.LOST, None)
+                nx, ny = landing
+            section = self._cross_section(nx, ny, choice.heading)
+            in_junction = section is None or section[1] > cfg.junction_width_ratio * w
+            if section is not None and not in_junction:
+                off = cfg.recentre_gain * section[0]
+                nx += -math.sin(choice.heading) * off
+                ny += math.cos(choice.heading) * off
+            if not self._inside(nx, ny):
+                return self._result(connector, points, StopReason.IMAGE_EDGE, None)
+            moved = math.hypot(nx - x, ny - y)
+            new_heading = math.atan2(ny - y, nx - x)
+            turn = _wrap(new_heading - heading)
+            if in_junction:
+                curvature *= 0.9
+            else:
+                m = cfg.curvature_memory
+                curvature = m * curvature + (1.0 - m) * turn / max(moved, 1e-6)
+                curvature = max(-1.0 / w, min(1.0 / w, curvature))
+            heading = new_heading
+            x, y = nx, ny
+            travelled += moved
+            points.append((x, y))
+            in_junction_prev = in_junction
+
+            # Arrived at another connector?
+            if travelled > min_travel:
+                j = self._label_at(self._arrival, x, y)
+                if j >= 0 and j != connector.id:
+                    return self._result(connector, points, StopReason.CONNECTOR, j)
+                hub = self._label_at(self._hub_labels, x, y)
+                if hub >= 0:
+                    return self._result(connector, points, StopReason.HUB, None)
+            key = (int(x // w), int(y // w), int((heading % _TWO_PI) / _TWO_PI * _HEADING_BINS))
+            visits[key] = visits.get(key, 0) + 1
+            if visits[key] > cfg.max_revisits:
+                return self._result(connector, points, StopReason.LOOP, None)
+        return self._result(connector, points, StopReason.MAX_LENGTH, None)
+
+    def _label_at(self, labels: np.ndarray, x: float, y: float) -> int:
+        """The label (0-based; -1 for none) of a label image at a point."""
+        xi, yi = int(round(x)), int(round(y))
+        if 0 <= xi < self._w and 0 <= yi < self._h:
+            return int(labels[yi, xi]) - 1
+        return -1
+
+    def _result(self, connector, points, stop: StopReason, end: int | None) -> Trace:
+        work = np.array(points, np.float64).reshape(-1, 2)
+        path = self._seg.to_image(work)
+        path[0] = connector.xy
+        if end is not None:
+            # Through the partner's plug (if any) to the partner itself.
+            partner = self._connectors[end]
+            tail = [partner.exit_xy] if partner.exit_xy is not None else []
+            path = np.concatenate([path, np.array([*tail, partner.xy], np.float64)])
+        return Trace(
+            start_connector=connector.id,
+            path=densify(path, max_spacing_px=3.0),
+            stop=stop,
+            end_connector=end,
+        )
+
+
+def densify(path: np.ndarray, max_spacing_px: float) -> np.ndarray:
+    """Insert points on each segment so that consecutive points are at most ``max_spacing_px``
+    apart (the contract's "points at most a few pixels apart")."""
+    if len(path) < 2:
+        return path
+    seg = np.diff(path, axis=0)
+    n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / max_spacing_px)).astype(int)
+    parts = [path[i] + seg[i] * (np.arange(n[i])[:, None] / n[i]) for i in range(len(seg))]
+    parts.append(path[-1:])
+    return np.concatenate(parts, axis=0)

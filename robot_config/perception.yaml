@@ -1,0 +1,70 @@
+# TRACE perception thresholds. Every pixel quantity is in cable widths (*_widths) and is
+# turned into pixels with the cable width measured from each image. Loaded and validated
+# by app/config.py: unknown keys, wrong types and out-of-range values are refused.
+# A file given with --config only needs the keys it changes.
+
+segmentation:
+  # long side of the downscaled copy on which the cable width is first probed [256..4096]
+  probe_long_side_px: 960
+  # images are processed at a scale where cables are about this wide [3..20]
+  working_cable_width_px: 6.0
+  # side of the background (top-hat) kernel, in cable widths [2..20]
+  background_kernel_widths: 4.0
+  # Gaussian pre-smoothing, in cable widths [0..2]
+  denoise_sigma_widths: 0.15
+  # cable contrast must exceed this many times the noise level [1..50]
+  min_contrast_noise_ratio: 4.0
+  # mask components smaller than this many square widths are dropped [0..1000]
+  min_component_area_widths2: 10.0
+  # a kept component must be at least this many widths long [1..100]
+  min_component_elongation: 2.5
+
+hubs:
+  # hub's short side, in cable widths [1..200]
+  min_short_side_widths: 4.0
+  # hub area at most this image fraction [0.001..0.5]
+  max_area_fraction: 0.08
+  # hub's long side over its short side [1..20]
+  max_aspect_ratio: 4.0
+  # hub area over its bounding-box area [0.3..1]
+  min_rectangularity: 0.8
+  # hub must be darker than the table by this many noise levels [0.5..50]
+  min_darkness_noise_ratio: 3.0
+  # a connector is cable within this distance of the hub's border [0.1..5]
+  contact_band_widths: 0.5
+  # a connector's extent along the hub border, at most [1..20]
+  max_connector_extent_widths: 4.0
+  # two connectors on one hub are at least this far apart [0.5..20]
+  min_connector_spacing_widths: 1.5
+  # a free cable end (no hubs) is the tip of a branch at least this long [0.5..50]
+  free_end_min_branch_widths: 3.0
+
+tracer:
+  # step length, in cable widths [0.2..3]
+  step_widths: 0.8
+  # how far ahead each heading is tested [0.5..10]
+  lookahead_widths: 2.5
+  # largest heading change in one step [5..90]
+  max_turn_deg: 40.0
+  # candidate headings tested per step [3..91]
+  n_headings: 17
+  # cost of a heading change, per rad^2 [0..100]
+  bend_weight: 1.2
+  # fraction of a ray on cable to continue [0.05..1]
+  min_coverage: 0.6
+  # longest gap bridged along the heading [0..30]
+  max_gap_widths: 4.0
+  # a cross-section wider than this many widths is a crossing: no recentring [1.1..5]
+  junction_width_ratio: 1.5
+  # fraction of the offset corrected per step [0..1]
+  recentre_gain: 0.5
+  # smoothing of the curvature estimate [0..0.99]
+  curvature_memory: 0.6
+  # a trace ends at a connector when it comes this close [0.5..10]
+  arrive_radius_widths: 2.0
+  # a trace reaches no connector before it is this many widths long [0..1000]
+  min_cable_widths: 10.0
+  # a trace is at most this many times the total cable length in the mask [1..10]
+  max_length_factor: 1.5
+  # times a trace may pass one place at one heading [1..20]
+  max_revisits: 2
