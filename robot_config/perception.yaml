@@ -43,7 +43,7 @@ tracer:
   # step length, in cable widths [0.2..3]
   step_widths: 0.8
   # how far ahead each heading is tested [0.5..10]
-  lookahead_widths: 2.5
+  lookahead_widths: 4.0
   # largest heading change in one step [5..90]
   max_turn_deg: 40.0
   # candidate headings tested per step [3..91]
@@ -55,7 +55,7 @@ tracer:
   # longest gap bridged along the heading [0..30]
   max_gap_widths: 4.0
   # a cross-section wider than this many widths is a crossing: no recentring [1.1..5]
-  junction_width_ratio: 1.5
+  junction_width_ratio: 1.3
   # fraction of the offset corrected per step [0..1]
   recentre_gain: 0.5
   # smoothing of the curvature estimate [0..0.99]

@@ -252,6 +252,7 @@ class CableTracer:
                 return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
         curvature = 0.0
         visits: dict[tuple[int, int, int], int] = {}
+        last_key: tuple[int, int, int] | None = None
         travelled = 0.0
         arrive = cfg.arrive_radius_widths * w
         # A cable is much longer than the spacing of a hub's plugs: a trace cannot end at a
@@ -315,9 +316,11 @@ class CableTracer:
                 if hub >= 0:
                     return self._result(connector, points, StopReason.HUB, None)
             key = (int(x // w), int(y // w), int((heading % _TWO_PI) / _TWO_PI * _HEADING_BINS))
-            visits[key] = visits.get(key, 0) + 1
-            if visits[key] > cfg.max_revisits:
-                return self._result(connector, points, StopReason.LOOP, None)
+            if key != last_key:  # count passes through a place, not steps inside it
+                visits[key] = visits.get(key, 0) + 1
+                if visits[key] > cfg.max_revisits:
+                    return self._result(connector, points, StopReason.LOOP, None)
+                last_key = key
         return self._result(connector, points, StopReason.MAX_LENGTH, None)
 
     def _label_at(self, labels: np.ndarray, x: float, y: float) -> int:
