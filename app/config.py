@@ -48,6 +48,9 @@ class SegmentationConfig:
     min_contrast_noise_ratio: float = _bounded(
         1.0, 50.0, "cable contrast must exceed this many times the noise level"
     )
+    min_global_contrast_ratio: float = _bounded(
+        0.0, 1.0, "a cable's contrast is at least this share of the cables' typical contrast"
+    )
     min_component_area_widths2: float = _bounded(
         0.0, 1000.0, "mask components smaller than this many square widths are dropped"
     )

@@ -14,6 +14,8 @@ segmentation:
   denoise_sigma_widths: 0.15
   # cable contrast must exceed this many times the noise level [1..50]
   min_contrast_noise_ratio: 4.0
+  # a cable's contrast is at least this share of the cables' typical contrast [0..1]
+  min_global_contrast_ratio: 0.3
   # mask components smaller than this many square widths are dropped [0..1000]
   min_component_area_widths2: 10.0
   # a kept component must be at least this many widths long [1..100]

@@ -115,21 +115,31 @@ def _odd(n: float) -> int:
 
 
 def _cable_response(gray: np.ndarray, polarity: Polarity, kernel_px: float) -> np.ndarray:
-    """Top-hat: how much lighter (or darker) than its surroundings within ``kernel_px``."""
+    """How much lighter (or darker, by polarity) than its surroundings a pixel is: the smaller
+    of the top-hat over ``kernel_px`` and the contrast over the table's own brightness.
+
+    The top-hat alone also answers to a strip of bare table narrower than the kernel between
+    two dark things (a hub and the image border, two objects): such a strip is no lighter than
+    the table, so the second term silences it."""
     g = gray if polarity is Polarity.LIGHT_ON_DARK else 255.0 - gray
     k = _odd(kernel_px)
     # A square kernel: separable, so an order of magnitude faster than a disc, and it still
     # removes every strip narrower than about k / sqrt(2) whatever its direction.
     ker = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
-    return g - cv2.morphologyEx(g, cv2.MORPH_OPEN, ker)
+    tophat = g - cv2.morphologyEx(g, cv2.MORPH_OPEN, ker)
+    return np.minimum(tophat, g - table_background(g, window_fraction=0.25))
 
 
 def _threshold(response: np.ndarray, noise: float, width: float, cfg: SegmentationConfig):
-    """Half the local cable contrast, never below ``min_contrast_noise_ratio`` noise levels."""
+    """Half the local cable contrast; never below ``min_contrast_noise_ratio`` noise levels,
+    nor below ``min_global_contrast_ratio`` of the cables' typical contrast (so that table
+    texture far from any cable, where the local contrast is the texture's own, stays out)."""
     floor = cfg.min_contrast_noise_ratio * noise
     strong = response > 2.0 * floor
     if not strong.any():
         return np.zeros(response.shape, np.uint8), 0.0
+    contrast = float(np.median(response[strong]))
+    floor = max(floor, cfg.min_global_contrast_ratio * contrast)
     # Local cable contrast: the strongest response within ~8 widths, smoothed.
     h, w = response.shape
     f = min(1.0, 2.0 / max(width, 1.0))
@@ -140,7 +150,6 @@ def _threshold(response: np.ndarray, noise: float, width: float, cfg: Segmentati
     peak = cv2.resize(peak, (w, h), interpolation=cv2.INTER_LINEAR)
     thr = np.maximum(0.5 * peak, floor)
     mask = (response > thr).astype(np.uint8)
-    contrast = float(np.median(response[strong]))
     return mask, contrast
 
 
