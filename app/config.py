@@ -73,6 +73,9 @@ class HubConfig:
     contact_band_widths: float = _bounded(
         0.1, 5.0, "a connector is cable within this distance of the hub's border"
     )
+    plug_gap_widths: float = _bounded(
+        0.0, 20.0, "a cable ending this close to a hub, pointing at it, is plugged into it"
+    )
     max_connector_extent_widths: float = _bounded(
         1.0, 20.0, "a connector's extent along the hub border, at most"
     )

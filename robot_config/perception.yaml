@@ -34,6 +34,8 @@ hubs:
   min_darkness_noise_ratio: 3.0
   # a connector is cable within this distance of the hub's border [0.1..5]
   contact_band_widths: 0.5
+  # a cable ending this close to a hub, pointing at it, is plugged into it [0..20]
+  plug_gap_widths: 4.0
   # a connector's extent along the hub border, at most [1..20]
   max_connector_extent_widths: 4.0
   # two connectors on one hub are at least this far apart [0.5..20]

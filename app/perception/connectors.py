@@ -65,7 +65,9 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     dist_out = cv2.distanceTransform(outside, cv2.DIST_L2, 3)
     near = (dist_out <= band_px) & (seg.mask > 0)
     n, blob_labels, stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
-    found: list[tuple[int, np.ndarray, float, float]] = []  # (hub, xy_work, heading, score)
+    # (hub, xy_work, heading, score, exit_work or None), and the blobs they come from
+    found: list[tuple[int, np.ndarray, float, float, np.ndarray | None]] = []
+    accepted: list[int] = []
     for i in range(1, n):
         ys, xs = np.nonzero(blob_labels == i)
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
@@ -97,14 +99,18 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
         xy = border.mean(axis=0)
         heading = _outward_normal(seg, hubs[hub], xy)
         score = _ray_coverage(seg.mask, xy, heading, 3.0 * w)
-        found.append((hub, xy, heading, score))
+        found.append((hub, xy, heading, score, None))
+        accepted.append(i)
     found = _merge_close(found, cfg.min_connector_spacing_widths * w)
+    taken = np.isin(blob_labels, accepted)
+    found += _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg)
     found.sort(key=lambda f: (f[0], f[1][1], f[1][0]))
     plugs = _plug_blobs(seg, [f[1] for f in found], labels)
     connectors = []
-    for i, (hub, xy, heading, score) in enumerate(found):
+    for i, (hub, xy, heading, score, preset_exit) in enumerate(found):
         exit_xy = None
-        ex = _plug_exit(seg, plugs, i, labels, heading)
+        ex = (preset_exit, heading) if preset_exit is not None else None
+        ex = ex or _plug_exit(seg, plugs, i, labels, heading)
         if ex is not None:
             exit_work, heading = ex
             exit_xy = tuple(float(v) for v in seg.to_image(exit_work))
@@ -120,6 +126,51 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
         )
     logger.debug("connectors on hubs: %d", len(connectors))
     return connectors
+
+
+def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubConfig):
+    """Connectors whose plug is not in the cable mask (a grey plug on a light table): a cable
+    end that stops within ``plug_gap_widths`` of a hub, pointing at it. The connector is on the
+    hub's border, its cable's start (the exit) where the mask begins."""
+    w = seg.width_work
+    band = cfg.plug_gap_widths * w
+    near = (dist_out <= band) & (seg.mask > 0)
+    n, comp = cv2.connectedComponents(near.astype(np.uint8), connectivity=8)
+    found = []
+    for i in range(1, n):
+        ys, xs = np.nonzero(comp == i)
+        if len(xs) < 0.5 * w * w or taken[ys, xs].any():
+            continue  # too small, or the cable of a connector already found
+        pts = np.stack([xs, ys], axis=1).astype(np.float64)
+        d = dist_out[ys, xs]
+        if d.min() > band - 1.0 * w:
+            continue  # only grazes the band
+        # Several cables can end in one component (joined by a cable lying across their
+        # plugs): one tip per cluster of the pixels nearest the hub.
+        tip_sel = d <= d.min() + 1.0 * w
+        tip_img = np.zeros(seg.mask.shape, np.uint8)
+        tip_img[ys[tip_sel], xs[tip_sel]] = 1
+        m, tips = cv2.connectedComponents(tip_img, connectivity=8)
+        for t in range(1, m):
+            ty, tx = np.nonzero(tips == t)
+            if len(tx) < 0.3 * w * w:
+                continue
+            tip = np.array([tx.mean(), ty.mean()])
+            d_tip = float(dist_out[ty, tx].min())
+            around = np.hypot(pts[:, 0] - tip[0], pts[:, 1] - tip[1]) <= 3.0 * w
+            out_sel = around & (d >= d_tip + 1.5 * w)
+            if not out_sel.any():
+                continue
+            along = pts[out_sel].mean(axis=0) - tip
+            hub = _nearest_hub(seg, hubs, tip)
+            outward = _outward_normal(seg, hubs[hub], tip)
+            heading = math.atan2(along[1], along[0])
+            if math.cos(heading - outward) < 0.7:
+                continue  # a cable passing by the hub, not ending at it
+            xy = tip - d_tip * np.array([math.cos(outward), math.sin(outward)])
+            score = _ray_coverage(seg.mask, tip, heading, 3.0 * w)
+            found.append((hub, xy, heading, score, tip))
+    return _merge_close(found, cfg.min_connector_spacing_widths * w)
 
 
 def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.ndarray):
@@ -256,7 +307,7 @@ def _nearest_hub(seg: CableMask, hubs: Sequence[Hub], xy: np.ndarray) -> int:
 
 def _merge_close(found, min_spacing: float):
     """Merge connectors on the same hub closer than ``min_spacing`` (one plug split in two)."""
-    merged: list[tuple[int, np.ndarray, float, float]] = []
+    merged: list = []
     for f in sorted(found, key=lambda f: -f[3]):
         if any(m[0] == f[0] and np.linalg.norm(m[1] - f[1]) < min_spacing for m in merged):
             continue

@@ -1,0 +1,96 @@
+"""Hubs and connectors, found in the image alone; free cable ends when there is no hub."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.perception_bench import connectors_match
+from app.perception.connectors import free_cable_ends
+from app.perception.hubs import detect_hubs
+from app.perception.pipeline import perceive
+from app.perception.segmentation import segment_cables
+from app.scenes.synthetic import render_paths, render_scene, tier_spec
+from tests.perception.conftest import hubs_for, spec, wave
+
+
+def test_every_connector_found_and_none_invented(cfg):
+    """The issue's bar: all connectors found, none invented, on at least 95% of scenes
+    (here over both polarities, all tiers, several seeds)."""
+    misses = []
+    scenes = 0
+    for polarity in ("light_on_dark", "dark_on_light"):
+        for tier in (1, 2, 3, 4):
+            for seed in range(3):
+                s = tier_spec(tier, width=960, height=540, polarity=polarity)
+                scene = render_scene(s, seed=seed)
+                gt = SceneGroundTruth.from_dict(scene.ground_truth)
+                scenes += 1
+                if not connectors_match(gt, perceive(scene.image, cfg)):
+                    misses.append((polarity, tier, seed))
+    assert len(misses) <= 0.05 * scenes, misses
+
+
+def test_hub_boxes_match_the_drawn_hubs(cfg):
+    scene = render_scene(tier_spec(2, width=1280, height=720), seed=4)
+    seg = segment_cables(scene.image, cfg.segmentation)
+    hubs = detect_hubs(seg, cfg.hubs)
+    true = sorted(scene.ground_truth["hubs"])
+    assert len(hubs) == len(true)
+    tol = 2.0 * scene.ground_truth["cable_width_px"]
+    for hub, box in zip(hubs, true, strict=True):
+        assert np.allclose(hub.box, box, atol=tol), (hub.box, box)
+
+
+def test_each_connector_heads_into_its_cable(cfg):
+    scene = render_scene(tier_spec(1, width=960, height=540), seed=8)
+    result = perceive(scene.image, cfg)
+    for c in result.connectors:
+        hub = result.hubs[c.hub]
+        centre = hub.corners.mean(axis=0)
+        start = np.array(c.exit_xy if c.exit_xy is not None else c.xy)
+        away = start - centre
+        heading = np.array([np.cos(c.heading_rad), np.sin(c.heading_rad)])
+        assert float(np.dot(away, heading)) > 0.0  # away from the hub, not into it
+
+
+def test_without_hubs_the_free_cable_ends_are_the_connectors(cfg):
+    w, h = 960, 540
+    paths = [wave(120, 840, 200, 60, 1.0), wave(150, 800, 360, 70, 1.5, 0.5)]
+    scene = render_paths(paths, spec(w, h, 6.0), seed=1)
+    result = perceive(scene.image, cfg)
+    assert any("no hub" in warning for warning in result.warnings)
+    ends = np.array([p[i] for p in paths for i in (0, -1)])
+    found = np.array([c.xy for c in result.connectors])
+    assert len(found) == 4
+    d = np.linalg.norm(ends[:, None] - found[None], axis=2)
+    assert (d.min(axis=1) < 3.0 * 6.0).all()
+
+
+def test_no_free_ends_on_a_closed_loop(cfg):
+    t = np.linspace(0, 2 * np.pi, 400)
+    ring = np.stack([480 + 150 * np.cos(t), 270 + 120 * np.sin(t)], axis=1)
+    scene = render_paths([ring], spec(960, 540, 6.0), seed=0)
+    seg = segment_cables(scene.image, cfg.segmentation)
+    assert free_cable_ends(seg, cfg.hubs) == []
+
+
+def test_odd_number_of_connectors_is_reported_and_marked(cfg):
+    w, h = 960, 540
+    hubs = hubs_for(w, h, 6.0)
+    left_edge, right_edge = hubs[0][2], hubs[1][0]
+    cy = h / 2
+    # Two full cables and a third that ends loose in the middle of the table.
+    paths = [
+        wave(left_edge, right_edge, cy - 30, 80, 1.0),
+        wave(left_edge, right_edge, cy + 30, 90, 1.5, 1.0),
+        np.stack([np.linspace(left_edge, 430, 300), np.full(300, cy)], axis=1),
+    ]
+    scene = render_paths(paths, spec(w, h, 6.0), seed=3, hubs=hubs)
+    result = perceive(scene.image, cfg)
+    assert len(result.connectors) == 5
+    assert any("odd number" in warning for warning in result.warnings)
+    unpaired = [c.id for c in result.connectors if c.id not in result.paired_connectors]
+    assert unpaired  # the loose cable's connector is marked, and its trace still reported
+    assert any(cab.connectors[0] in unpaired for cab in result.cables)
