@@ -282,7 +282,13 @@ class CableTracer:
             else:
                 landing = self._bridge_gap(x, y, predicted)
                 if landing is None:
-                    return self._result(connector, points, StopReason.LOST, None)
+                    # Lost right at the border, heading out: the cable leaves the picture.
+                    ahead_x = x + 2.0 * w * math.cos(heading)
+                    ahead_y = y + 2.0 * w * math.sin(heading)
+                    reason = StopReason.LOST if self._inside(ahead_x, ahead_y) else (
+                        StopReason.IMAGE_EDGE
+                    )
+                    return self._result(connector, points, reason, None)
                 nx, ny = landing
             section = self._cross_section(nx, ny, choice.heading)
             in_junction = section is None or section[1] > cfg.junction_width_ratio * w
