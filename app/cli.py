@@ -61,8 +61,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     write_traces(result, image_path.name, out / "traces.json")
     overlay = draw_overlay(rgb, result)
     cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
-    if args.debug:
-        dbg = _out_dir(args.debug, out / "debug")
+    if args.debug is not None:
+        dbg = _out_dir(args.debug or None, out / "debug")
         cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
 
     resolved = sum(c.resolved for c in result.cables)
@@ -169,13 +169,20 @@ def _tiers(text: str) -> list[int]:
     return tiers
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line on stderr (exit status 2), like every error."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="run.py",
         description="TRACE: trace every monochrome cable in an overhead image.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    sub = parser.add_subparsers(dest="command")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     p = sub.add_parser("trace", help="trace every cable in one image")
     p.add_argument("image", help="the overhead RGB image (PNG, JPEG, TIFF, ...)")

@@ -7,18 +7,45 @@ images larger than ``MAX_PIXELS`` (a guard against decompression bombs and hours
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
-
-import cv2
-import numpy as np
-
-from app.errors import InputImageError
-
-logger = logging.getLogger(__name__)
 
 MIN_SIDE_PX = 64
 MAX_PIXELS = 8192 * 8192
+# OpenCV checks an image's size from its header, before allocating it, against this limit;
+# it reads the variable once, at its first decode.
+os.environ.setdefault("OPENCV_IO_MAX_IMAGE_PIXELS", str(MAX_PIXELS))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from app.errors import InputImageError  # noqa: E402
+
+logger = logging.getLogger(__name__)
+
+
+@contextlib.contextmanager
+def _native_stderr_silenced() -> Iterator[None]:
+    """Keep the image libraries' own messages (libpng's "input buffer is incomplete", ...)
+    off the terminal: the failure reaches the user once, as our one-line error."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 def to_rgb8(image: np.ndarray, source: str = "image") -> np.ndarray:
@@ -71,10 +98,12 @@ def load_image(path: str | Path) -> np.ndarray:
         data = np.fromfile(str(p), dtype=np.uint8)
     except OSError as exc:
         raise InputImageError(f"{p}: cannot read file ({exc.strerror})") from exc
-    # OpenCV itself refuses images above OPENCV_IO_MAX_IMAGE_PIXELS (2^30) before allocating.
     try:
-        decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        with _native_stderr_silenced():
+            decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
     except cv2.error as exc:
+        if "CV_IO_MAX_IMAGE_PIXELS" in str(exc):
+            raise InputImageError(f"{p}: image is larger than {MAX_PIXELS} pixels") from exc
         raise InputImageError(f"{p}: not a readable image ({exc.err.strip()})") from exc
     if decoded is None:
         raise InputImageError(f"{p}: not an image OpenCV can decode")

@@ -64,7 +64,7 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     outside = (labels == 0).astype(np.uint8)
     dist_out = cv2.distanceTransform(outside, cv2.DIST_L2, 3)
     near = (dist_out <= band_px) & (seg.mask > 0)
-    n, blob_labels, stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
+    n, blob_labels = cv2.connectedComponents(near.astype(np.uint8), connectivity=8)
     # (hub, xy_work, heading, score, exit_work or None), and the blobs they come from
     found: list[tuple[int, np.ndarray, float, float, np.ndarray | None]] = []
     accepted: list[int] = []
@@ -182,7 +182,7 @@ def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.nda
         seg.mask, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     )
     thick[hub_labels > 0] = 0
-    n, comp = cv2.connectedComponents(thick, connectivity=8)
+    _, comp = cv2.connectedComponents(thick, connectivity=8)
     plugs = np.zeros(seg.mask.shape, np.int32)
     r = int(math.ceil(4.0 * w))
     for i, p in enumerate(points):
@@ -226,7 +226,7 @@ def _plug_exit(
     )
     ring = ring.astype(bool) & (seg.mask[y0:y1, x0:x1] > 0) & (hub_labels[y0:y1, x0:x1] == 0)
     ring &= ~cv2.dilate(others.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-    n, comp, stats, cents = cv2.connectedComponentsWithStats(ring.astype(np.uint8), 8)
+    n, _, stats, cents = cv2.connectedComponentsWithStats(ring.astype(np.uint8), 8)
     best: tuple[float, np.ndarray, float] | None = None
     for j in range(1, n):
         if stats[j, cv2.CC_STAT_AREA] < 0.5 * w:
@@ -273,8 +273,13 @@ def arrival_labels(seg: CableMask, connectors: Sequence[Connector], radius_width
         cv2.circle(labels, (int(xy[0]), int(xy[1])), r, c.id + 1, -1)
         if c.exit_xy is not None:
             ex = np.round(seg.to_work(np.array(c.exit_xy))).astype(int)
-            cv2.line(labels, (int(xy[0]), int(xy[1])), (int(ex[0]), int(ex[1])), c.id + 1,
-                     max(1, int(round(seg.width_work))))
+            cv2.line(
+                labels,
+                (int(xy[0]), int(xy[1])),
+                (int(ex[0]), int(ex[1])),
+                c.id + 1,
+                max(1, int(round(seg.width_work))),
+            )
             cv2.circle(labels, (int(ex[0]), int(ex[1])), max(1, r // 2), c.id + 1, -1)
     return labels
 

@@ -285,8 +285,10 @@ class CableTracer:
                     # Lost right at the border, heading out: the cable leaves the picture.
                     ahead_x = x + 2.0 * w * math.cos(heading)
                     ahead_y = y + 2.0 * w * math.sin(heading)
-                    reason = StopReason.LOST if self._inside(ahead_x, ahead_y) else (
-                        StopReason.IMAGE_EDGE
+                    reason = (
+                        StopReason.LOST
+                        if self._inside(ahead_x, ahead_y)
+                        else (StopReason.IMAGE_EDGE)
                     )
                     return self._result(connector, points, reason, None)
                 nx, ny = landing

@@ -7,19 +7,19 @@ centre), as in CONTRACTS.md, unless a name says ``work`` (the working scale of t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
 
-class Polarity(str, Enum):
+class Polarity(StrEnum):
     """Whether cables are lighter or darker than the table, decided from the image."""
 
     LIGHT_ON_DARK = "light_on_dark"
     DARK_ON_LIGHT = "dark_on_light"
 
 
-class StopReason(str, Enum):
+class StopReason(StrEnum):
     """Why a single-cable trace ended."""
 
     CONNECTOR = "connector"  # reached another connector: the cable's partner, if all went well

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.perception_bench import connectors_match

@@ -91,8 +91,12 @@ def _visible_width(rgb: np.ndarray, path: np.ndarray) -> float:
         n = np.array([-t[1], t[0]])
         offs = np.arange(-40, 40.01, 0.25)
         pts = path[i] + offs[:, None] * n
-        v = cv2.remap(gray.astype(np.float32), pts[:, 0].astype(np.float32)[None],
-                      pts[:, 1].astype(np.float32)[None], cv2.INTER_LINEAR)[0]
+        v = cv2.remap(
+            gray.astype(np.float32),
+            pts[:, 0].astype(np.float32)[None],
+            pts[:, 1].astype(np.float32)[None],
+            cv2.INTER_LINEAR,
+        )[0]
         base, peak = np.median(v[:20]), v[len(v) // 2]
         inside = np.abs(v - base) > 0.5 * abs(peak - base)
         widths.append(inside.sum() * 0.25)

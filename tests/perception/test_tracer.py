@@ -22,8 +22,9 @@ W, H, CW = 960, 540, 6.0
 
 
 def _scene(paths, seed=0, hubs=True, **look):
-    return render_paths(paths, spec(W, H, CW, **look), seed=seed,
-                        hubs=hubs_for(W, H, CW) if hubs else None)
+    return render_paths(
+        paths, spec(W, H, CW, **look), seed=seed, hubs=hubs_for(W, H, CW) if hubs else None
+    )
 
 
 def _ends():
@@ -38,8 +39,9 @@ def test_two_cables_with_only_steep_crossings_are_traced_completely(cfg):
     for seed in range(3):
         scene = _scene(paths, seed=seed)
         result = perceive(scene.image, cfg)
-        score = score_scene(SceneGroundTruth.from_dict(scene.ground_truth),
-                            [c.path for c in result.cables])
+        score = score_scene(
+            SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
+        )
         assert score.percent_correct > 98.0, seed
         assert score.pairs_correct == 2
         assert all(c.resolved for c in result.cables) and len(result.cables) == 2
@@ -47,8 +49,12 @@ def test_two_cables_with_only_steep_crossings_are_traced_completely(cfg):
 
 @pytest.mark.parametrize(
     "look",
-    [{"noise_sigma": 8.0}, {"blur_sigma": 1.5}, {"lighting_gradient": 0.5},
-     {"polarity": "dark_on_light"}],
+    [
+        {"noise_sigma": 8.0},
+        {"blur_sigma": 1.5},
+        {"lighting_gradient": 0.5},
+        {"polarity": "dark_on_light"},
+    ],
     ids=["noise", "blur", "light", "dark-on-light"],
 )
 def test_steep_crossings_survive_noise_blur_light_and_polarity(cfg, look):
@@ -56,8 +62,9 @@ def test_steep_crossings_survive_noise_blur_light_and_polarity(cfg, look):
     paths = [wave(x0, x1, H / 2 - 12, 120, 1.5), wave(x0, x1, H / 2 + 12, 120, 1.5, np.pi)]
     scene = _scene(paths, seed=4, **look)
     result = perceive(scene.image, cfg)
-    score = score_scene(SceneGroundTruth.from_dict(scene.ground_truth),
-                        [c.path for c in result.cables])
+    score = score_scene(
+        SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
+    )
     assert score.percent_correct > 95.0
 
 
@@ -96,8 +103,9 @@ def test_a_loop_and_a_self_crossing_are_followed(cfg):
     cable = np.stack([x, y], axis=1)
     scene = _scene([cable], seed=1)
     result = perceive(scene.image, cfg)
-    score = score_scene(SceneGroundTruth.from_dict(scene.ground_truth),
-                        [c.path for c in result.cables])
+    score = score_scene(
+        SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
+    )
     assert score.percent_correct > 95.0
 
 
@@ -174,7 +182,12 @@ def test_the_tracer_alone_from_a_point(cfg):
     scene = _scene([cable], seed=0, hubs=False)
     seg = segment_cables(scene.image, cfg.segmentation)
     starts = connectors_from_points([tuple(cable[0]), tuple(cable[-1])])
-    tracer = CableTracer(seg, starts, np.zeros(seg.mask.shape, np.int32),
-                         arrival_labels(seg, starts, cfg.tracer.arrive_radius_widths), cfg.tracer)
+    tracer = CableTracer(
+        seg,
+        starts,
+        np.zeros(seg.mask.shape, np.int32),
+        arrival_labels(seg, starts, cfg.tracer.arrive_radius_widths),
+        cfg.tracer,
+    )
     trace = tracer.trace(starts[0])
     assert trace.stop is StopReason.CONNECTOR and trace.end_connector == 1

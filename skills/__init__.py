@@ -1,0 +1,1 @@
+"""Robot skills on Pinocchio IK and ruckig trajectories (the simulated cell is a later issue)."""
