@@ -67,9 +67,13 @@ def cmd_trace(args: argparse.Namespace) -> int:
 
     resolved = sum(c.resolved for c in result.cables)
     paired = len(result.paired_connectors)
+    seen = (
+        f"cable width {result.cable_width_px:.1f} px, {result.polarity.value.replace('_', ' ')}"
+        if result.cable_width_px > 0
+        else "no cables found"
+    )
     lines = [
-        f"{image_path.name}: {w}x{h}, cable width {result.cable_width_px:.1f} px, "
-        f"{result.polarity.value.replace('_', ' ')}",
+        f"{image_path.name}: {w}x{h}, {seen}",
         f"hubs {len(result.hubs)}, connectors {len(result.connectors)} "
         f"({paired} paired), cables reported {len(result.cables)} ({resolved} resolved)",
     ]
