@@ -29,6 +29,13 @@ logger = logging.getLogger(__name__)
 _NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
 
+def _pixels_of(labels: np.ndarray, stats: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """(xs, ys) of component ``i``, looked for only inside its bounding box."""
+    x, y, w, h = (int(v) for v in stats[i, :4])
+    ys, xs = np.nonzero(labels[y : y + h, x : x + w] == i)
+    return xs + x, ys + y
+
+
 def _hub_mask(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
     """Label image at working scale: 0 = no hub, i + 1 = hub i."""
     labels = np.zeros(seg.mask.shape, np.int32)
@@ -64,12 +71,12 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     outside = (labels == 0).astype(np.uint8)
     dist_out = cv2.distanceTransform(outside, cv2.DIST_L2, 3)
     near = (dist_out <= band_px) & (seg.mask > 0)
-    n, blob_labels = cv2.connectedComponents(near.astype(np.uint8), connectivity=8)
+    n, blob_labels, blob_stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
     # (hub, xy_work, heading, score, exit_work or None), and the blobs they come from
     found: list[tuple[int, np.ndarray, float, float, np.ndarray | None]] = []
     accepted: list[int] = []
     for i in range(1, n):
-        ys, xs = np.nonzero(blob_labels == i)
+        xs, ys = _pixels_of(blob_labels, blob_stats, i)
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
         if len(pts) < 0.5 * w * w:
             continue
@@ -110,7 +117,7 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     for i, (hub, xy, heading, score, preset_exit) in enumerate(found):
         exit_xy = None
         ex = (preset_exit, heading) if preset_exit is not None else None
-        ex = ex or _plug_exit(seg, plugs, i, labels, heading)
+        ex = ex or _plug_exit(seg, plugs, i, xy, labels, heading)
         if ex is not None:
             exit_work, heading = ex
             exit_xy = tuple(float(v) for v in seg.to_image(exit_work))
@@ -135,10 +142,10 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
     w = seg.width_work
     band = cfg.plug_gap_widths * w
     near = (dist_out <= band) & (seg.mask > 0)
-    n, comp = cv2.connectedComponents(near.astype(np.uint8), connectivity=8)
+    n, comp, stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
     found = []
     for i in range(1, n):
-        ys, xs = np.nonzero(comp == i)
+        xs, ys = _pixels_of(comp, stats, i)
         if len(xs) < 0.5 * w * w or taken[ys, xs].any():
             continue  # too small, or the cable of a connector already found
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
@@ -148,11 +155,13 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
         # Several cables can end in one component (joined by a cable lying across their
         # plugs): one tip per cluster of the pixels nearest the hub.
         tip_sel = d <= d.min() + 1.0 * w
-        tip_img = np.zeros(seg.mask.shape, np.uint8)
-        tip_img[ys[tip_sel], xs[tip_sel]] = 1
+        bx, by = int(xs.min()), int(ys.min())
+        tip_img = np.zeros((int(ys.max()) - by + 1, int(xs.max()) - bx + 1), np.uint8)
+        tip_img[ys[tip_sel] - by, xs[tip_sel] - bx] = 1
         m, tips = cv2.connectedComponents(tip_img, connectivity=8)
         for t in range(1, m):
             ty, tx = np.nonzero(tips == t)
+            ty, tx = ty + by, tx + bx
             if len(tx) < 0.3 * w * w:
                 continue
             tip = np.array([tx.mean(), ty.mean()])
@@ -207,15 +216,25 @@ def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.nda
 
 
 def _plug_exit(
-    seg: CableMask, plugs: np.ndarray, i: int, hub_labels: np.ndarray, outward: float
+    seg: CableMask,
+    plugs: np.ndarray,
+    i: int,
+    connector_xy: np.ndarray,
+    hub_labels: np.ndarray,
+    outward: float,
 ) -> tuple[np.ndarray, float] | None:
     """Where connector ``i``'s cable leaves its plug, and its heading there; None when the
     connector has no plug (or no cable leaves it)."""
     w = seg.width_work
     r = int(math.ceil(6.0 * w))
-    ys, xs = np.nonzero(plugs == i + 1)
+    # The plug lies within a few widths of its connector (see _plug_blobs).
+    px, py = int(round(connector_xy[0])), int(round(connector_xy[1]))
+    rr = int(math.ceil(4.0 * w)) + 1
+    wx0, wy0 = max(0, px - rr), max(0, py - rr)
+    ys, xs = np.nonzero(plugs[wy0 : py + rr + 1, wx0 : px + rr + 1] == i + 1)
     if len(xs) == 0:
         return None
+    xs, ys = xs + wx0, ys + wy0
     cx, cy = float(xs.mean()), float(ys.mean())
     x0, y0 = max(0, int(cx) - r), max(0, int(cy) - r)
     x1, y1 = min(plugs.shape[1], int(cx) + r + 1), min(plugs.shape[0], int(cy) + r + 1)
