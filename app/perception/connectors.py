@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 from skimage.morphology import skeletonize
 
 from app.config import HubConfig
@@ -113,11 +114,18 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     found += _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg)
     found.sort(key=lambda f: (f[0], f[1][1], f[1][0]))
     plugs = _plug_blobs(seg, [f[1] for f in found], labels)
+    assigned = _assign_exits(
+        [
+            _plug_exit_candidates(seg, plugs, i, f[1], labels) if f[4] is None else []
+            for i, f in enumerate(found)
+        ],
+        [f[2] for f in found],
+        w,
+    )
     connectors = []
     for i, (hub, xy, heading, score, preset_exit) in enumerate(found):
         exit_xy = None
-        ex = (preset_exit, heading) if preset_exit is not None else None
-        ex = ex or _plug_exit(seg, plugs, i, xy, labels, heading)
+        ex = (preset_exit, heading) if preset_exit is not None else assigned[i]
         if ex is not None:
             exit_work, heading = ex
             exit_xy = tuple(float(v) for v in seg.to_image(exit_work))
@@ -215,16 +223,16 @@ def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.nda
     return plugs
 
 
-def _plug_exit(
+def _plug_exit_candidates(
     seg: CableMask,
     plugs: np.ndarray,
     i: int,
     connector_xy: np.ndarray,
     hub_labels: np.ndarray,
-    outward: float,
-) -> tuple[np.ndarray, float] | None:
-    """Where connector ``i``'s cable leaves its plug, and its heading there; None when the
-    connector has no plug (or no cable leaves it)."""
+) -> list[tuple[np.ndarray, float]]:
+    """Every place where a cable leaves connector ``i``'s plug, with the cable's heading
+    there (away from the plug). Neighbouring plugs can share a candidate: which cable belongs
+    to which plug is settled for all plugs at once (:func:`_assign_exits`)."""
     w = seg.width_work
     r = int(math.ceil(6.0 * w))
     # The plug lies within a few widths of its connector (see _plug_blobs).
@@ -233,35 +241,67 @@ def _plug_exit(
     wx0, wy0 = max(0, px - rr), max(0, py - rr)
     ys, xs = np.nonzero(plugs[wy0 : py + rr + 1, wx0 : px + rr + 1] == i + 1)
     if len(xs) == 0:
-        return None
+        return []
     xs, ys = xs + wx0, ys + wy0
     cx, cy = float(xs.mean()), float(ys.mean())
     x0, y0 = max(0, int(cx) - r), max(0, int(cy) - r)
     x1, y1 = min(plugs.shape[1], int(cx) + r + 1), min(plugs.shape[0], int(cy) + r + 1)
     own = (plugs[y0:y1, x0:x1] == i + 1).astype(np.uint8)
-    others = (plugs[y0:y1, x0:x1] > 0) & (own == 0)
+    any_plug = cv2.dilate((plugs[y0:y1, x0:x1] > 0).astype(np.uint8), np.ones((3, 3), np.uint8))
+    cable = (seg.mask[y0:y1, x0:x1] > 0) & (hub_labels[y0:y1, x0:x1] == 0)
     ring = cv2.dilate(own, np.ones((3, 3), np.uint8), iterations=3) & ~cv2.dilate(
         own, np.ones((3, 3), np.uint8), iterations=1
     )
-    ring = ring.astype(bool) & (seg.mask[y0:y1, x0:x1] > 0) & (hub_labels[y0:y1, x0:x1] == 0)
-    ring &= ~cv2.dilate(others.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    ring = ring.astype(bool) & cable & (any_plug == 0)
     n, _, stats, cents = cv2.connectedComponentsWithStats(ring.astype(np.uint8), 8)
-    best: tuple[float, np.ndarray, float] | None = None
+    beyond = cable & (any_plug == 0)
+    by, bx = np.nonzero(beyond)
+    out = []
     for j in range(1, n):
         if stats[j, cv2.CC_STAT_AREA] < 0.5 * w:
             continue
         e = np.array([cents[j][0] + x0, cents[j][1] + y0])
-        away = math.atan2(e[1] - cy, e[0] - cx)
-        heading = _longest_run_heading(seg.mask, e, away, w)
-        if heading is None:
+        # The cable's direction: towards the centre of the cable just beyond the exit.
+        d2 = (bx + x0 - e[0]) ** 2 + (by + y0 - e[1]) ** 2
+        near = (d2 <= (2.5 * w) ** 2) & (d2 >= (0.75 * w) ** 2)
+        away = np.array([e[0] - cx, e[1] - cy])
+        if near.sum() < w:
             continue
-        # Prefer the exit that leaves the hub most directly.
-        cost = abs((heading - outward + math.pi) % (2 * math.pi) - math.pi)
-        if best is None or cost < best[0]:
-            best = (cost, e, heading)
-    if best is None:
-        return None
-    return best[1], best[2]
+        v = np.array([bx[near].mean() + x0, by[near].mean() + y0]) - e
+        if np.dot(v, away) < 0:
+            continue  # that cable runs back along the plug, not out of it
+        out.append((e, math.atan2(v[1], v[0])))
+    return out
+
+
+def _assign_exits(candidates, outward, w: float):
+    """One exit per plug, no exit for two plugs: the assignment of least total turn away
+    from each hub's outward direction (a plug may keep no exit, at a cost)."""
+    exits: list[np.ndarray] = []
+    for cands in candidates:
+        for e, _ in cands:
+            if not any(np.linalg.norm(e - x) < 1.5 * w for x in exits):
+                exits.append(e)
+    n, m = len(candidates), len(exits)
+    if n == 0 or m == 0:
+        return [None] * n
+    no_exit = 1.5
+    cost = np.full((n, m + n), 1e6)
+    heading = np.zeros((n, m))
+    for i, cands in enumerate(candidates):
+        cost[i, m + i] = no_exit
+        for e, h in cands:
+            k = int(np.argmin([np.linalg.norm(e - x) for x in exits]))
+            c = 1.0 - math.cos(h - outward[i])
+            if c < cost[i, k]:
+                cost[i, k] = c
+                heading[i, k] = h
+    rows, cols = linear_sum_assignment(cost)
+    result: list[tuple[np.ndarray, float] | None] = [None] * n
+    for i, k in zip(rows, cols, strict=True):
+        if k < m and cost[i, k] < no_exit:
+            result[i] = (exits[k], float(heading[i, k]))
+    return result
 
 
 def _longest_run_heading(mask: np.ndarray, start: np.ndarray, away: float, w: float):
