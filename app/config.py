@@ -101,6 +101,9 @@ class TracerConfig:
     junction_width_ratio: float = _bounded(
         1.1, 5.0, "a cross-section wider than this many widths is a crossing: no recentring"
     )
+    lane_width_ratio: float = _bounded(
+        1.0, 5.0, "a cross-section up to this many widths is two cables side by side: keep lane"
+    )
     recentre_gain: float = _bounded(0.0, 1.0, "fraction of the offset corrected per step")
     curvature_memory: float = _bounded(0.0, 0.99, "smoothing of the curvature estimate")
     arrive_radius_widths: float = _bounded(

@@ -60,6 +60,8 @@ tracer:
   max_gap_widths: 4.0
   # a cross-section wider than this many widths is a crossing: no recentring [1.1..5]
   junction_width_ratio: 1.3
+  # a cross-section up to this many widths is two cables side by side: keep lane [1..5]
+  lane_width_ratio: 2.6
   # fraction of the offset corrected per step [0..1]
   recentre_gain: 0.5
   # smoothing of the curvature estimate [0..0.99]

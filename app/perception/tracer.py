@@ -294,10 +294,19 @@ class CableTracer:
                 nx, ny = landing
             section = self._cross_section(nx, ny, choice.heading)
             in_junction = section is None or section[1] > cfg.junction_width_ratio * w
-            if section is not None and not in_junction:
-                off = cfg.recentre_gain * section[0]
-                nx += -math.sin(choice.heading) * off
-                ny += math.cos(choice.heading) * off
+            if section is not None:
+                centre, width = section
+                target = None
+                if not in_junction:
+                    target = centre  # one cable: its centre
+                elif width <= cfg.lane_width_ratio * w:
+                    # Two cables side by side: keep to the lane we are in.
+                    lanes = (centre - 0.5 * (width - w), centre + 0.5 * (width - w))
+                    target = min(lanes, key=abs)
+                if target is not None:
+                    off = cfg.recentre_gain * target
+                    nx += -math.sin(choice.heading) * off
+                    ny += math.cos(choice.heading) * off
             if not self._inside(nx, ny):
                 return self._result(connector, points, StopReason.IMAGE_EDGE, None)
             moved = math.hypot(nx - x, ny - y)

@@ -63,6 +63,11 @@ MIN_BEND_RADIUS_WIDTHS = 2.5
 MIN_TURN_RADIUS_WIDTHS = 5.0
 """Smallest radius of the turns in a cable's control path, in cable widths."""
 POLARITIES = ("light_on_dark", "dark_on_light")
+CURVE_STYLES = ("smooth", "wild")
+WILD_MIN_BEND_RADIUS_WIDTHS = 0.6
+"""Smallest bend radius of a ``"wild"`` cable, in cable widths (its hairpin tips)."""
+WILD_TURN_RADIUS_WIDTHS = 3.0
+"""Smallest radius of the ordinary (gentle) turns of a ``"wild"`` cable, in cable widths."""
 
 # (n_cables, crossings_target, tangential_target) per tier, from METHOD.md.
 _TIER_TABLE: tuple[tuple[int, int, int], ...] = ((2, 12, 2), (2, 15, 3), (3, 30, 3), (4, 40, 4))
@@ -111,6 +116,9 @@ class SceneSpec:
     """Cable grey level; None = drawn at random for the polarity."""
     tier: int = 0
     """Benchmark tier this spec stands for (0 = none); copied into the ground truth."""
+    curve_style: str = "smooth"
+    """``"smooth"``: calm cables, bends of >= 2.5 widths radius. ``"wild"``: also hairpins,
+    teardrop loops, sharp S-bends and curls at the plugs, bends down to 0.6 widths radius."""
 
     def __post_init__(self) -> None:
         """Reject values that cannot be rendered, with a message that says which."""
@@ -126,6 +134,10 @@ class SceneSpec:
             raise SceneError("crossings_target and tangential_target must be >= 0")
         if self.polarity not in POLARITIES:
             raise SceneError(f"polarity must be one of {POLARITIES}, got {self.polarity!r}")
+        if self.curve_style not in CURVE_STYLES:
+            raise SceneError(
+                f"curve_style must be one of {CURVE_STYLES}, got {self.curve_style!r}"
+            )
         if self.n_hubs < 0 or self.n_hubs % 2:
             raise SceneError(f"n_hubs must be an even number >= 0, got {self.n_hubs}")
         for name in ("noise_sigma", "blur_sigma", "lighting_gradient", "vignette"):
@@ -913,14 +925,452 @@ def _fallback(layout: _Layout, cable: int, width: float) -> _Candidate:
     return _Candidate(ctrl, _Poly(_bspline(ctrl, spacing=max(4.0, 0.9 * width))[0]), [])
 
 
-def _crossing_share(i: int, n: int) -> float:
-    """Expected fraction of a scene's crossings present once cables 0..i are laid."""
-    self_weight = 0.3  # a cable's self crossings relative to one pair's (measured)
+# ---------------------------------------------------------------------------------------------
+# Wild cable curves (SceneSpec.curve_style == "wild")
+# ---------------------------------------------------------------------------------------------
+#
+# A wild cable is put together from exact G1 pieces: the straight lead out of each plug,
+# turn-straight-turn bridges (gentle, radius >= 3 widths), the overlap blocks, and tight
+# "features" (hairpins, teardrop loops, sharp S-bends, curls at the plug) whose curvature rises
+# and falls smoothly (raised-cosine ramps) to a peak of 1 / (0.65..1.5 widths). The whole is
+# resampled every 0.3 widths and smoothed by a cubic B-spline through those points, which
+# makes it C2 and hardly changes it.
+
+_WILD_STEP = 0.25
+"""Sampling step of the pieces of a wild cable, cable widths."""
+_WILD_CTRL = 0.3
+"""B-spline control point spacing of a wild cable, cable widths."""
+_WILD_TIP_RADII = (0.65, 1.45)
+"""Peak-curvature radius range of the tight bends, cable widths."""
+_WILD_SELF_WEIGHT = 0.5
+"""A wild cable's self crossings relative to one pair's (for ``_crossing_share``)."""
+
+Bend = tuple[float, float, float]
+"""(signed turn in radians, smallest radius, share of the bend spent ramping the curvature)."""
+
+
+def _bends_path(parts: list[float | Bend], ds: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A curve from the origin heading along +x, made of straights (a float: the length) and
+    bends. In a bend the curvature ramps up (raised cosine), may hold at 1 / radius, and ramps
+    down again, turning by exactly the given angle. Returns the points (``ds`` apart), the
+    heading at every point, and the curvature of every step."""
+    chunks = []
+    for part in parts:
+        if isinstance(part, tuple):
+            turn, radius, ramp = part
+            total = abs(turn) * radius  # ramp + plateau length
+            n_ramp = max(2, round(min(max(ramp, 0.05), 1.0) * total / ds))
+            n_flat = max(0, round(total / ds) - n_ramp)
+            up = 0.5 - 0.5 * np.cos(np.pi * (np.arange(n_ramp) + 0.5) / n_ramp)
+            g = np.concatenate([up, np.ones(n_flat), up[::-1]])
+            chunks.append(g * (turn / (g.sum() * ds)))
+        elif part > 0:
+            chunks.append(np.zeros(max(1, round(part / ds))))
+    kappa = np.concatenate(chunks) if chunks else np.zeros(1)
+    heading = np.concatenate([[0.0], np.cumsum(kappa * ds)])
+    mid = 0.5 * (heading[1:] + heading[:-1])
+    steps = np.column_stack([np.cos(mid), np.sin(mid)]) * ds
+    return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)]), heading, kappa
+
+
+def _mirrored(parts: list[float | Bend]) -> list[float | Bend]:
+    """The same shape turning the other way."""
+    return [(-p[0], p[1], p[2]) if isinstance(p, tuple) else p for p in parts]
+
+
+def _sense(rng: np.random.Generator) -> float:
+    return 1.0 if rng.random() < 0.5 else -1.0
+
+
+def _tip_bend(rng: np.random.Generator, turn: float, w: float) -> Bend:
+    return (turn, rng.uniform(*_WILD_TIP_RADII) * w, rng.uniform(0.3, 1.0))
+
+
+def _hairpin(rng: np.random.Generator, w: float) -> list[float | Bend]:
+    """Doubling back: legs that open out at up to 50 degrees from a tight tip."""
+    turn = _sense(rng) * rng.uniform(0.72, 0.97) * math.pi
+    return [rng.uniform(1.5, 5.0) * w, _tip_bend(rng, turn, w), rng.uniform(2.5, 6.0) * w]
+
+
+def _teardrop(rng: np.random.Generator, w: float, ds: float) -> list[float | Bend] | None:
+    """A loop with a tight tip and broad shoulders whose legs cross at its neck at 30-80
+    degrees, the legs going on 2-4 widths past the crossing; None if the legs miss."""
+    s = _sense(rng)
+    total = rng.uniform(1.17, 1.45) * math.pi
+    tip = rng.uniform(0.5, 0.8) * math.pi
+    share = rng.uniform(0.35, 0.65)
+    bends: list[float | Bend] = [
+        (s * (total - tip) * share, rng.uniform(2.2, 4.0) * w, rng.uniform(0.5, 1.0)),
+        _tip_bend(rng, s * tip, w),
+        (s * (total - tip) * (1 - share), rng.uniform(2.2, 4.0) * w, rng.uniform(0.5, 1.0)),
+    ]
+    pts, heading, _ = _bends_path(bends, ds)
+    (ex, ey), h = pts[-1], heading[-1]
+    if abs(math.sin(h)) < 1e-3:
+        return None
+    t = -ey / math.sin(h)  # the exit leg meets the entry line (y = 0) at (x, 0)
+    x = ex + t * math.cos(h)
+    if t <= 0 or x >= 0:
+        return None
+    return [-x + rng.uniform(2.0, 4.0) * w, *bends, t + rng.uniform(2.0, 4.0) * w]
+
+
+def _zigzag(rng: np.random.Generator, w: float) -> list[float | Bend]:
+    """An S-bend of two sharp turns (90-150 degrees each) the opposite ways."""
+    s = _sense(rng)
+    return [
+        rng.uniform(1.0, 3.0) * w,
+        _tip_bend(rng, s * rng.uniform(0.5, 0.85) * math.pi, w),
+        rng.uniform(1.5, 5.0) * w,
+        _tip_bend(rng, -s * rng.uniform(0.5, 0.85) * math.pi, w),
+        rng.uniform(1.5, 4.0) * w,
+    ]
+
+
+def _curl(rng: np.random.Generator, w: float, s: float) -> list[float | Bend]:
+    """Curling straight back towards the hub after the plug, then away again sideways."""
+    return [
+        _tip_bend(rng, s * rng.uniform(0.8, 1.0) * math.pi, w),
+        rng.uniform(0.0, 0.8) * w,
+        (s * rng.uniform(0.4, 0.9) * math.pi, rng.uniform(1.0, 2.2) * w, rng.uniform(0.4, 1.0)),
+        rng.uniform(1.0, 3.0) * w,
+    ]
+
+
+@dataclass(frozen=True, eq=False)
+class _Feature:
+    """A tight shape of a wild cable (hairpin, teardrop, S-bend, curl), placed in the image."""
+
+    points: np.ndarray
+    """Dense points from the entry to the exit."""
+    entry_heading: float
+    exit_heading: float
+    centre: np.ndarray
+
+    @property
+    def entry(self) -> Pose:
+        return self.points[0], self.entry_heading
+
+    @property
+    def exit(self) -> Pose:
+        return self.points[-1], self.exit_heading
+
+
+def _rotation(h: float) -> np.ndarray:
+    c, s = math.cos(h), math.sin(h)
+    return np.array([[c, -s], [s, c]])
+
+
+def _place(parts: list[float | Bend], pose: Pose, ds: float) -> _Feature:
+    """The shape entered at ``pose``."""
+    pts, heading, _ = _bends_path(parts, ds)
+    p, h = pose
+    world = p + pts @ _rotation(h).T
+    return _Feature(world, h, h + float(heading[-1]), world.mean(axis=0))
+
+
+def _anchored(
+    rng: np.random.Generator, parts: list[float | Bend], host: np.ndarray, w: float, ds: float
+) -> _Feature:
+    """The shape placed so that its tip (the point of highest curvature) meets the ``host``
+    cable about head-on: stopping just short of it (the tubes touch) or poking through it."""
+    pts, heading, kappa = _bends_path(parts, ds)
+    i = int(np.argmax(np.abs(kappa)))
+    th = 0.5 * (heading[i] + heading[i + 1])
+    outward = -math.copysign(1.0, kappa[i]) * np.array([-math.sin(th), math.cos(th)])
+    tip_local = 0.5 * (pts[i] + pts[i + 1])
+    s = _arc_length(host)
+    j = int(np.clip(np.searchsorted(s, rng.uniform(0.12, 0.88) * s[-1]), 1, len(host) - 2))
+    t = host[j + 1] - host[j - 1]
+    normal = np.array([-t[1], t[0]]) / max(float(np.hypot(*t)), 1e-9) * _sense(rng)
+    normal = _rotation(rng.uniform(-0.35, 0.35)) @ normal
+    if rng.random() < 0.5:
+        tip = host[j] + normal * rng.uniform(1.5, 3.0) * w  # through the host
+    else:
+        tip = host[j] - normal * rng.uniform(0.95, 1.2) * w  # touching it
+    h = math.atan2(normal[1], normal[0]) - math.atan2(outward[1], outward[0])
+    rot = _rotation(h)
+    world = tip - rot @ tip_local + pts @ rot.T
+    return _Feature(world, h, h + float(heading[-1]), world.mean(axis=0))
+
+
+def _free_feature(
+    rng: np.random.Generator, pose: Pose, w: float, ds: float, box: Box
+) -> _Feature | None:
+    """A random hairpin, teardrop or S-bend entered at ``pose`` (a hairpin or teardrop maybe
+    entered backwards, so that the cable leaves it along the pose), or None if none fits."""
+    kind = rng.random()
+    if kind < 0.4:
+        parts = _hairpin(rng, w)
+    elif kind < 0.7:
+        parts = _teardrop(rng, w, ds)
+        if parts is None:
+            return None
+    else:
+        parts = _zigzag(rng, w)
+    h = pose[1] + (math.pi if kind < 0.7 and rng.random() < 0.5 else 0.0)
+    for shape in (parts, _mirrored(parts)):
+        feat = _place(shape, (pose[0], h), ds)
+        if _inside(feat.points, box):
+            return feat
+    return None
+
+
+def _wild_box(layout: _Layout, w: float) -> Box:
+    """Where a wild cable may run: like ``inner`` but reaching to 0.7 widths off the plug
+    tips, so that a cable can curl back over the hub edge."""
+    x0, y0, x1, y1 = layout.inner
+    return (x0 - 0.8 * w, y0, x1 + 0.8 * w, y1)
+
+
+def _dubins_dense(d: _Dubins, bow: float, end: np.ndarray, step: float, r_min: float):
+    """Points about every ``step`` along a turn-straight-turn path, without the start, ending
+    on ``end``; the straight is bowed sideways by up to ``bow`` x its length, smoothly (its
+    ends keep their heading) and no tighter than ``r_min``."""
+    parts = []
+    n0 = math.ceil(d.r0 * d.a0 / step)
+    if n0:
+        th = d.h0 + d.s0 * d.a0 * np.arange(1, n0 + 1) / n0
+        parts.append(
+            np.column_stack(
+                [d.c0[0] + d.s0 * d.r0 * np.sin(th), d.c0[1] - d.s0 * d.r0 * np.cos(th)]
+            )
+        )
+    if d.straight > 1e-6:
+        n = math.ceil(d.straight / step)
+        t = np.arange(1, n + 1)[:, None] / n
+        limit = d.straight / (2 * math.pi**2 * r_min)
+        b = float(np.clip(bow, -limit, limit)) * d.straight
+        q0, q1 = np.array(d.q0), np.array(d.q1)
+        side = np.array([-math.sin(d.phi), math.cos(d.phi)])
+        parts.append(q0 + t * (q1 - q0) + b * np.sin(np.pi * t) ** 2 * side)
+    n1 = math.ceil(d.r1 * d.a1 / step)
+    if n1:
+        th = d.phi + d.s1 * d.a1 * np.arange(1, n1 + 1) / n1
+        parts.append(
+            np.column_stack(
+                [d.c1[0] + d.s1 * d.r1 * np.sin(th), d.c1[1] - d.s1 * d.r1 * np.cos(th)]
+            )
+        )
+    pts = np.vstack(parts) if parts else end[None, :].copy()
+    pts[-1] = end
+    return pts
+
+
+def _wild_bridge(
+    rng: np.random.Generator, pose0: Pose, pose1: Pose, style: _Style, box: Box, step: float
+) -> np.ndarray | None:
+    """Dense points from pose0 (left out) to pose1 along a random turn-straight-turn path in
+    ``box``, or None if none fits."""
+    lo, hi = style.radii
+    attempts = (
+        (rng.uniform(lo, hi), rng.uniform(lo, hi), style.max_sweep),
+        (lo, lo, style.max_sweep),
+        (lo, lo, 1.7 * math.pi),
+    )
+    for r0, r1, sweep in attempts:
+        options = sorted(_dubins_options(pose0, pose1, r0, r1, sweep), key=lambda d: d.length)
+        if len(options) > 1 and rng.random() < style.detour:
+            options.insert(0, options.pop(int(rng.integers(1, len(options)))))
+        bow = rng.uniform(-0.12, 0.12)
+        for d in options:
+            pts = _dubins_dense(d, bow, pose1[0], step, lo)
+            if _inside(pts, box):
+                return pts
+    return None
+
+
+def _block_curve(blk: _Block, step: float) -> np.ndarray:
+    """An overlap block's points smoothed into a curve from its entry to its exit."""
+    p = blk.points
+    return _bspline(np.vstack([p[:1], p[:1], p, p[-1:], p[-1:]]), spacing=step)[0]
+
+
+def _wild_chain(
+    rng: np.random.Generator,
+    style: _Style,
+    box: Box,
+    start: Pose,
+    end: Pose,
+    items: list[Pose | _Block | _Feature],
+    step: float,
+) -> list[np.ndarray] | None:
+    """Dense pieces from ``start`` through the items to ``end`` (a feature whose bridge
+    fails is left out), or None if a link fails."""
+    seq = []
+    pose = start
+    for idx in range(len(items) + 1):
+        item = items[idx] if idx < len(items) else None
+        if item is None:
+            goal = end
+        elif isinstance(item, (_Block, _Feature)):
+            goal = item.entry
+        else:
+            goal = item
+        part = _wild_bridge(rng, pose, goal, style, box, step)
+        if part is None and item is not None and not isinstance(item, (_Block, _Feature)):
+            for _retry in range(4):  # same place, another heading
+                goal = (goal[0], rng.uniform(0.0, _TWO_PI))
+                part = _wild_bridge(rng, pose, goal, style, box, step)
+                if part is not None:
+                    break
+        if part is None:
+            if isinstance(item, _Feature):
+                continue
+            return None
+        seq.append(part)
+        if isinstance(item, _Block):
+            seq.append(_block_curve(item, step)[1:])
+            pose = item.exit
+        elif isinstance(item, _Feature):
+            seq.append(item.points[1:])
+            pose = item.exit
+        else:
+            pose = goal
+    return seq
+
+
+def _wild_style(rng: np.random.Generator, layout: _Layout, width: float) -> _Style:
+    x0, y0, x1, y1 = layout.region
+    height = (y1 - y0) * rng.uniform(0.6, 1.0)
+    top = y0 + rng.uniform(0.0, y1 - y0 - height)
+    r_min = WILD_TURN_RADIUS_WIDTHS * width
+    return _Style(
+        band=(top, top + height),
+        wander=rng.uniform(0.08, 0.3) * (x1 - x0),
+        heading_sd=rng.uniform(0.4, 1.8),
+        leg_scale=rng.uniform(0.8, 1.8),
+        radii=(r_min, rng.uniform(5.0, 14.0) * width),
+        detour=rng.uniform(0.0, 0.4),
+        max_sweep=rng.uniform(0.9, 1.35) * math.pi,
+    )
+
+
+def _curl_sense(layout: _Layout, cable: int, side: int, w: float) -> float:
+    """Which way (+1: towards +y) a curl at the cable's end on ``side`` should go: away from
+    a neighbouring connector on one side only, else either way."""
+    ends = layout.starts if side == 0 else layout.ends
+    dy = np.delete(ends[:, 1] - ends[cable, 1], cable)
+    dx = np.delete(np.abs(ends[:, 0] - ends[cable, 0]), cable)
+    near = dy[(dx < 2 * w) & (np.abs(dy) < 6 * w)]
+    above, below = bool(np.any(near < 0)), bool(np.any(near > 0))
+    if above != below:
+        return 1.0 if above else -1.0
+    return 0.0
+
+
+def _wild_candidate(
+    rng: np.random.Generator,
+    layout: _Layout,
+    cable: int,
+    blocks: list[_Block],
+    length_range: tuple[float, float],
+    width: float,
+    hosts: list[np.ndarray],
+) -> _Candidate | None:
+    """One random wild cable from its left connector to its right one, or None if rejected.
+
+    ``hosts`` are the earlier cables (evenly sampled), for hairpin tips that touch them.
+    """
+    w = width
+    ds = _WILD_STEP * w
+    box = _wild_box(layout, w)
+    c0, c1 = layout.starts[cable], layout.ends[cable]
+    reach = 0.8 * layout.plug_length
+    curls = [rng.random() < 0.3, rng.random() < 0.3]
+    d0, d1 = (reach + rng.uniform(*((1.5, 3.0) if c else (0.8, 2.5))) * w for c in curls)
+    n0, n1 = math.ceil(d0 / ds), math.ceil(d1 / ds)
+    lead0 = c0 + np.linspace(0.0, d0, n0 + 1)[:, None] * (1.0, 0.0)
+    lead1 = c1 - np.linspace(d1, 0.0, n1 + 1)[:, None] * (1.0, 0.0)
+    start: Pose = (lead0[-1], 0.0)
+    end: Pose = (lead1[0], 0.0)
+    head: list[np.ndarray] = [lead0]
+    tail: list[np.ndarray] = [lead1[1:]]
+    for side, curl in enumerate(curls):
+        if not curl:
+            continue
+        s = _curl_sense(layout, cable, side, w)
+        s = s if s and rng.random() < 0.7 else _sense(rng)
+        pose: Pose = start if side == 0 else (end[0], math.pi)
+        for _try in range(3):  # a curl away from the plug side's y (+1 = +y) either side
+            parts = _curl(rng, w, s if side == 0 else -s)
+            feat = _place(parts, pose, ds)
+            if _inside(feat.points, box):
+                if side == 0:
+                    head.append(feat.points[1:])
+                    start = feat.exit
+                else:
+                    tail.insert(0, feat.points[::-1][1:])
+                    end = (feat.points[-1], feat.exit_heading + math.pi)
+                break
+    style = _wild_style(rng, layout, w)
+    lo_len, hi_len = length_range
+    target = rng.uniform(lo_len, hi_len)
+    span = end[0][0] - start[0][0]
+    leg = style.leg_scale * math.hypot(span / 6, 0.4 * (style.band[1] - style.band[0]))
+    n_free = int(rng.integers(2, 5))
+    anchored = bool(hosts) and rng.random() < 0.6
+    k = max(1, min(round(target / leg) - 1, 40) - len(blocks))
+    for _ in range(10):
+        items: list[Pose | _Block | _Feature] = list(
+            _waypoints(rng, k, start, end, style, layout.region)
+        )
+        for j in rng.permutation(k)[:n_free]:
+            feat = _free_feature(rng, items[j], w, ds, box)
+            if feat is not None:
+                items[j] = feat
+        extra: list[_Block | _Feature] = list(blocks)
+        if anchored:
+            for _try in range(3):
+                host = hosts[int(rng.integers(0, len(hosts)))]
+                parts = _hairpin(rng, w) if rng.random() < 0.5 else _teardrop(rng, w, ds)
+                if parts is None:
+                    continue
+                feat = _anchored(rng, parts, host, w, ds)
+                if _inside(feat.points, box):
+                    extra.append(feat)
+                    break
+        for it in extra:  # where the drift passes its place
+            xs = np.array([start[0][0]] + [_wild_item_x(x) for x in items])
+            items.insert(int(np.searchsorted(xs, it.centre[0])), it)
+        seq = _wild_chain(rng, style, box, start, end, items, ds)
+        if seq is None:
+            return None
+        path = _resample(np.vstack(head + seq + tail), _WILD_CTRL * w)
+        ctrl = np.vstack([path[:1], path[:1], path, path[-1:], path[-1:]])
+        pts, curv = _bspline(ctrl, spacing=_WILD_CTRL * w)
+        length = float(_arc_length(pts)[-1])
+        if length < lo_len:
+            k += 1
+        elif length > hi_len:
+            if k <= 1:
+                return None
+            k -= 1
+        else:
+            if curv.max() * WILD_MIN_BEND_RADIUS_WIDTHS * w > 1.0:
+                logger.debug("cable %d: candidate bends at %.1f px radius", cable, 1 / curv.max())
+                return None
+            return _Candidate(ctrl, _Poly(pts), blocks)
+    return None
+
+
+def _wild_item_x(item: Pose | _Block | _Feature) -> float:
+    return float(item[0][0] if isinstance(item, tuple) else item.centre[0])
+
+
+def _crossing_share(i: int, n: int, self_weight: float = 0.3) -> float:
+    """Expected fraction of a scene's crossings present once cables 0..i are laid
+    (``self_weight``: a cable's self crossings relative to one pair's, measured)."""
     done = (i + 1) * self_weight + (i + 1) * i / 2
     return done / (n * self_weight + n * (n - 1) / 2)
 
 
-def _score(cand: _Candidate, chosen: list[_Candidate], width: float) -> tuple[int, int, np.ndarray]:
+def _score(
+    cand: _Candidate,
+    chosen: list[_Candidate],
+    width: float,
+    min_bend_widths: float = MIN_BEND_RADIUS_WIDTHS,
+) -> tuple[int, int, np.ndarray]:
     """(crossings the candidate adds, accidental tangential ones, crossing points).
 
     Crossings are counted as ``count_crossings`` does, on the coarse curves. A tangential
@@ -930,7 +1380,7 @@ def _score(cand: _Candidate, chosen: list[_Candidate], width: float) -> tuple[in
     # A loop is at least 2 pi x the smallest bend radius long: no self crossing within that.
     arc = cand.poly.arc
     step = float(arc[-1]) / max(1, len(arc) - 1)
-    self_gap = max(0, int(2 * math.pi * MIN_BEND_RADIUS_WIDTHS * width / (step * _CHUNK)) - 1)
+    self_gap = max(0, int(2 * math.pi * min_bend_widths * width / (step * _CHUNK)) - 1)
     events = _pair_events(cand.poly, None, (0, 0), width, 20.0, self_gap)
     for other in chosen:  # the earlier cable first, as count_crossings has it
         events += _pair_events(other.poly, cand.poly, (0, 0), width, 20.0)
@@ -960,8 +1410,9 @@ def _generate_cables(
     crossings = 0
     hit_points = np.zeros((0, 2))
     made = 0
+    wild = spec.curve_style == "wild"
     for i in range(n):
-        want = spec.crossings_target * _crossing_share(i, n)
+        want = spec.crossings_target * _crossing_share(i, n, _WILD_SELF_WEIGHT if wild else 0.3)
         n_blocks = guests.count(i)
         best: tuple[float, _Candidate, int, np.ndarray] | None = None
         tries = 0
@@ -974,10 +1425,16 @@ def _generate_cables(
                 blk = _make_block(rng, host, dense[host], avoid, w, layout.inner)
                 if blk is not None:
                     blocks.append(blk)
-            cand = _candidate(rng, layout, i, blocks, length_range, w)
+            if wild:
+                cand = _wild_candidate(rng, layout, i, blocks, length_range, w, dense)
+            else:
+                cand = _candidate(rng, layout, i, blocks, length_range, w)
             if cand is None:
                 continue
-            count, bad, xy = _score(cand, chosen, w)
+            if wild:
+                count, bad, xy = _score(cand, chosen, w, WILD_MIN_BEND_RADIUS_WIDTHS)
+            else:
+                count, bad, xy = _score(cand, chosen, w)
             score = abs(crossings + count - want) + 6.0 * bad + 10.0 * (n_blocks - len(blocks))
             if best is None or score < best[0]:
                 best = (score, cand, count, xy)
