@@ -96,6 +96,9 @@ class TracerConfig:
     max_turn_deg: float = _bounded(5.0, 90.0, "largest heading change in one step")
     n_headings: int = _bounded(3, 91, "candidate headings tested per step")
     bend_weight: float = _bounded(0.0, 100.0, "cost of a heading change, per rad^2")
+    through_line_penalty: float = _bounded(
+        0.0, 5.0, "cost of a heading whose line runs back through here along another cable"
+    )
     min_coverage: float = _bounded(0.05, 1.0, "fraction of a ray on cable to continue")
     max_gap_widths: float = _bounded(0.0, 30.0, "longest gap bridged along the heading")
     junction_width_ratio: float = _bounded(

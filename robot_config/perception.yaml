@@ -54,6 +54,8 @@ tracer:
   n_headings: 17
   # cost of a heading change, per rad^2 [0..100]
   bend_weight: 1.2
+  # cost of a heading whose line runs back through here along another cable [0..5]
+  through_line_penalty: 0.5
   # fraction of a ray on cable to continue [0.05..1]
   min_coverage: 0.6
   # longest gap bridged along the heading [0..30]

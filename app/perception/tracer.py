@@ -22,6 +22,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from app.config import TracerConfig
@@ -76,6 +77,14 @@ class CableTracer:
         self._ray_r = np.linspace(0.5 * self._step, cfg.lookahead_widths * w, n_samples)
         self._ray_weight = np.linspace(1.0, 0.5, n_samples)
         self._ray_weight /= self._ray_weight.sum()
+        self._back_r = np.linspace(1.0 * w, 4.0 * w, 7)
+        self._through_penalty = float(__import__("os").environ.get("TP", "0.3"))
+        # The through-line test: how far back, and what counts as the stretch we came on.
+        self._back_r = np.linspace(1.0 * w, 4.0 * w, 7)
+        self._back_weight = np.full(len(self._back_r), 1.0 / len(self._back_r))
+        self._own_radius = max(1, int(round(0.7 * w)))
+        self._recent_points = max(2, int(6.0 * w / self._step))
+        self._through_penalty = cfg.through_line_penalty
         # The sharp-bend search: wider turns, a shorter look-ahead.
         self._wide_deltas = np.radians(np.arange(-100.0, 100.1, 5.0))
         n_short = max(3, int(round(1.5 * w)))
@@ -93,6 +102,11 @@ class CableTracer:
         self._max_steps = int(cfg.max_length_factor * cable_length / self._step) + 50
 
     # -- sampling -------------------------------------------------------------------------
+    def _flat_index(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Indices into the padded, flattened mask of (rounded) working coordinates."""
+        p = self._pad
+        return (np.rint(ys).astype(np.intp) + p) * self._stride + (np.rint(xs).astype(np.intp) + p)
+
     def _on_mask(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Mask lookup at (rounded) working coordinates; the padded border reads as no cable.
 
@@ -113,28 +127,46 @@ class CableTracer:
         curvature: float,
         bend_weight: float,
         sharp: bool = False,
+        own: np.ndarray | None = None,
+        own_since: int = 1,
     ) -> _StepChoice:
-        """The best next heading: each candidate turns by delta now and then bends on with the
-        current curvature; its look-ahead arc is scored by how much of it lies on cable."""
+        """The best next heading. Each candidate turns by delta now, then bends on with the
+        current curvature; its look-ahead arc is scored by how much of it lies on cable, less
+        a cost for the turn. With ``recent`` (the points just traced), a candidate is also
+        marked down when its line runs on backwards, through here, along cable that is not
+        the stretch the trace just came along (``own``: the flat padded grid holding, for each
+        place, the number of the last point that passed it; those from ``own_since`` on are
+        recent): that is another cable crossing straight through."""
         deltas, r, weight = (
             (self._wide_deltas, self._short_r, self._short_weight)
             if sharp
             else (self._deltas, self._ray_r, self._ray_weight)
         )
         phi0 = heading + deltas  # heading right after the turn
+        c, s = np.cos(phi0)[:, None], np.sin(phi0)[:, None]
         k = 0.0 if sharp else curvature
+        # The arc in the candidate's own frame (along, left), then turned onto each candidate.
         if abs(k) < 1e-4:
-            xs = x + np.outer(np.cos(phi0), r)
-            ys = y + np.outer(np.sin(phi0), r)
+            xs = x + c * r
+            ys = y + s * r
         else:
-            phi = phi0[:, None] + k * r[None, :]
-            xs = x + (np.sin(phi) - np.sin(phi0)[:, None]) / k
-            ys = y - (np.cos(phi) - np.cos(phi0)[:, None]) / k
+            along = np.sin(k * r) / k
+            left = (1.0 - np.cos(k * r)) / k
+            xs = x + c * along - s * left
+            ys = y + s * along + c * left
         coverage = self._on_mask(xs, ys) @ weight
-        score = coverage - bend_weight * deltas**2
+        score = coverage - bend_weight * self._delta_cost(deltas)
+        if own is not None and self._through_penalty > 0.0:
+            idx = self._flat_index(x - c * self._back_r, y - s * self._back_r)
+            foreign = self._flat.take(idx) & (own.take(idx) < own_since)
+            score -= self._through_penalty * (foreign @ self._back_weight)
         i = int(np.argmax(score))
         # The heading of the chord over the first step, so that the step follows the arc.
         return _StepChoice(float(phi0[i] + 0.5 * k * self._step), float(coverage[i]))
+
+    @staticmethod
+    def _delta_cost(deltas: np.ndarray) -> np.ndarray:
+        return deltas * deltas
 
     def _recover(self, x: float, y: float, heading: float, recent: np.ndarray) -> float | None:
         """After losing the cable: is there a hairpin? The continuation may point almost
@@ -259,10 +291,20 @@ class CableTracer:
         # connector right after it set out (it would be a jump to the neighbouring plug).
         min_travel = max(2.0 * arrive, cfg.min_cable_widths * w)
         in_junction_prev = False
+        # Where this trace has been, on the padded grid of the mask.
+        own = np.zeros((len(self._flat) // self._stride, self._stride), np.int32)
+        own_flat = own.reshape(-1)
+        marked = 0
         for _ in range(self._max_steps):
             predicted = heading + 0.5 * curvature * self._step
             bend = cfg.bend_weight * (4.0 if in_junction_prev else 1.0)
-            choice = self._best_heading(x, y, heading, curvature, bend)
+            for n in range(marked, len(points)):
+                self._mark(own, *points[n], n + 1)
+            marked = len(points)
+            since = max(1, marked - self._recent_points)
+            choice = self._best_heading(
+                x, y, heading, curvature, bend, own=own_flat, own_since=since
+            )
             if choice.coverage < cfg.min_coverage:
                 # A bend sharper than one step allows (a tight loop, a cable leaving its plug).
                 sharp = self._best_heading(
@@ -339,6 +381,11 @@ class CableTracer:
                     return self._result(connector, points, StopReason.LOOP, None)
                 last_key = key
         return self._result(connector, points, StopReason.MAX_LENGTH, None)
+
+    def _mark(self, own: np.ndarray, x: float, y: float, n: int) -> None:
+        """Record that point ``n`` of the trace is at (x, y) (working coordinates)."""
+        p = self._pad
+        cv2.circle(own, (int(round(x)) + p, int(round(y)) + p), self._own_radius, n, -1)
 
     def _label_at(self, labels: np.ndarray, x: float, y: float) -> int:
         """The label (0-based; -1 for none) of a label image at a point."""
