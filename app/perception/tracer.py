@@ -1,13 +1,19 @@
 """The single-cable tracer: follow one cable from a connector by geometric continuity.
 
-A cable is smooth: its heading changes slowly and its curvature even more so. From the current
-point, the tracer predicts the next heading from the current heading and curvature, tests
-candidate headings within ``max_turn_deg`` of the prediction by how much of a look-ahead ray lies
-on the cable mask, and takes the best one after a penalty for bending away from the prediction.
-Where the cable's cross-section has its normal width, the step is recentred on the cable; where
-it is wider (a crossing, a loop, a side-by-side overlap) the tracer does not recentre, keeps the
-curvature it had, and bends more reluctantly, so that it goes straight through steep crossings.
-Short gaps (a few cable widths) are bridged along the predicted heading.
+A cable is smooth: its heading changes slowly and its curvature even more so. At each step the
+tracer tests candidate headings within ``max_turn_deg`` of the current one; each look-ahead
+arc (bending on with the current curvature) is scored by how much of it lies on the cable
+mask, less a cost for the turn, less a cost when the candidate's line also runs backwards,
+through the current point, along cable that is not the stretch just traced (that is another
+cable crossing straight through, not the continuation of ours). Then:
+
+* where the cross-section has one cable's width, the step is recentred on the cable;
+* where it is about two widths (two cables side by side) the trace keeps to its lane;
+* where it is wider (a crossing, a loop) it does not recentre and bends more reluctantly, so
+  that it goes straight through crossings;
+* short gaps (a few cable widths) are bridged along the predicted heading, bends sharper than
+  one step allows are found by a wider, shorter search, and a hairpin by a search all round
+  that looks away from the stretch just traced.
 
 A trace stops at another connector, inside a hub, at the image edge, when the cable is lost,
 when it comes back to a place it passed at the same heading more than ``max_revisits`` times,
@@ -63,12 +69,6 @@ class CableTracer:
         self._arrival = arrival_labels
         self._cfg = cfg
         self._connectors = list(connectors)
-        self._conn_work = (
-            seg.to_work(np.array([c.xy for c in connectors], np.float64))
-            if connectors
-            else np.zeros((0, 2))
-        )
-        self._conn_hub = np.array([-1 if c.hub is None else c.hub for c in connectors], int)
         w = max(seg.width_work, 1.0)
         self._width = w
         self._step = cfg.step_widths * w
@@ -77,8 +77,6 @@ class CableTracer:
         self._ray_r = np.linspace(0.5 * self._step, cfg.lookahead_widths * w, n_samples)
         self._ray_weight = np.linspace(1.0, 0.5, n_samples)
         self._ray_weight /= self._ray_weight.sum()
-        self._back_r = np.linspace(1.0 * w, 4.0 * w, 7)
-        self._through_penalty = float(__import__("os").environ.get("TP", "0.3"))
         # The through-line test: how far back, and what counts as the stretch we came on.
         self._back_r = np.linspace(1.0 * w, 4.0 * w, 7)
         self._back_weight = np.full(len(self._back_r), 1.0 / len(self._back_r))
@@ -112,9 +110,7 @@ class CableTracer:
 
         Every probe lies within ``self._pad`` of a point inside the image, so no bounds check
         is needed."""
-        p = self._pad
-        idx = (np.rint(ys).astype(np.intp) + p) * self._stride + (np.rint(xs).astype(np.intp) + p)
-        return self._flat.take(idx)
+        return self._flat.take(self._flat_index(xs, ys))
 
     def _inside(self, x: float, y: float) -> bool:
         return -0.5 <= x <= self._w - 0.5 and -0.5 <= y <= self._h - 0.5
@@ -155,7 +151,7 @@ class CableTracer:
             xs = x + c * along - s * left
             ys = y + s * along + c * left
         coverage = self._on_mask(xs, ys) @ weight
-        score = coverage - bend_weight * self._delta_cost(deltas)
+        score = coverage - bend_weight * deltas * deltas
         if own is not None and self._through_penalty > 0.0:
             idx = self._flat_index(x - c * self._back_r, y - s * self._back_r)
             foreign = self._flat.take(idx) & (own.take(idx) < own_since)
@@ -163,10 +159,6 @@ class CableTracer:
         i = int(np.argmax(score))
         # The heading of the chord over the first step, so that the step follows the arc.
         return _StepChoice(float(phi0[i] + 0.5 * k * self._step), float(coverage[i]))
-
-    @staticmethod
-    def _delta_cost(deltas: np.ndarray) -> np.ndarray:
-        return deltas * deltas
 
     def _recover(self, x: float, y: float, heading: float, recent: np.ndarray) -> float | None:
         """After losing the cable: is there a hairpin? The continuation may point almost
