@@ -186,6 +186,8 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
                 continue  # a cable passing by the hub, not ending at it
             xy = tip - d_tip * np.array([math.cos(outward), math.sin(outward)])
             score = _ray_coverage(seg.mask, tip, heading, 3.0 * w)
+            if score < 0.5:
+                continue  # no cable runs out from here: the bend of a cable near the hub
             found.append((hub, xy, heading, score, tip))
     return _merge_close(found, cfg.min_connector_spacing_widths * w)
 
