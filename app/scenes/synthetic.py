@@ -13,6 +13,15 @@ This is a picture generator with exact ground truth, not a physics simulator. A 
 * deliberate tangential overlaps: stretches where a cable runs over or alongside an earlier
   one at a shallow angle (< 15 degrees) for several cable widths.
 
+That is ``curve_style="smooth"``. With ``curve_style="wild"`` the cables are like those of
+real scenes: the waypoint paths may turn tighter (radius >= 3 widths) and several
+waypoints of every cable become tight shapes whose curvature ramps smoothly up to a peak of
+1 / (0.67-1.5 cable widths): hairpins (the cable doubles back), teardrop loops (crossing
+themselves at the neck), sharp S-bends; a plug's lead may curl straight back over the hub edge
+region, and a hairpin or teardrop tip may touch or poke through an earlier cable. The pieces
+are exact (G1) curves, resampled and smoothed by a cubic B-spline into a C2 centreline that
+never bends tighter than 0.6 widths, so the drawn tube does not fold into a blob.
+
 The number of crossings is steered towards ``SceneSpec.crossings_target``: every cable is
 drawn several times at random and the candidate whose running crossing count is closest to
 that cable's share of the target (and that makes no accidental shallow crossing) is kept.
@@ -135,9 +144,7 @@ class SceneSpec:
         if self.polarity not in POLARITIES:
             raise SceneError(f"polarity must be one of {POLARITIES}, got {self.polarity!r}")
         if self.curve_style not in CURVE_STYLES:
-            raise SceneError(
-                f"curve_style must be one of {CURVE_STYLES}, got {self.curve_style!r}"
-            )
+            raise SceneError(f"curve_style must be one of {CURVE_STYLES}, got {self.curve_style!r}")
         if self.n_hubs < 0 or self.n_hubs % 2:
             raise SceneError(f"n_hubs must be an even number >= 0, got {self.n_hubs}")
         for name in ("noise_sigma", "blur_sigma", "lighting_gradient", "vignette"):
@@ -786,6 +793,8 @@ class _Candidate:
     poly: _Poly
     """The curve, coarsely sampled."""
     blocks: list[_Block]
+    tight: int = 0
+    """Wild cables: how many tight shapes (hairpins, teardrops, S-bends, curls) it has."""
 
 
 def _random_style(rng: np.random.Generator, layout: _Layout, width: float) -> _Style:
@@ -932,18 +941,64 @@ def _fallback(layout: _Layout, cable: int, width: float) -> _Candidate:
 # A wild cable is put together from exact G1 pieces: the straight lead out of each plug,
 # turn-straight-turn bridges (gentle, radius >= 3 widths), the overlap blocks, and tight
 # "features" (hairpins, teardrop loops, sharp S-bends, curls at the plug) whose curvature rises
-# and falls smoothly (raised-cosine ramps) to a peak of 1 / (0.65..1.5 widths). The whole is
+# and falls smoothly (raised-cosine ramps) to a peak of 1 / (0.67..1.5 widths). The whole is
 # resampled every 0.3 widths and smoothed by a cubic B-spline through those points, which
-# makes it C2 and hardly changes it.
+# makes it C2 and hardly changes it; a candidate that bends tighter than 0.6 widths (the
+# smoothing tightens a bend by a few per cent) is dropped.
 
 _WILD_STEP = 0.25
 """Sampling step of the pieces of a wild cable, cable widths."""
 _WILD_CTRL = 0.3
 """B-spline control point spacing of a wild cable, cable widths."""
-_WILD_TIP_RADII = (0.65, 1.45)
+_WILD_TIP_RADII = (0.67, 1.5)
 """Peak-curvature radius range of the tight bends, cable widths."""
 _WILD_SELF_WEIGHT = 0.5
 """A wild cable's self crossings relative to one pair's (for ``_crossing_share``)."""
+_WILD_MIN_TIGHT = 2
+"""Tight shapes a wild cable should have at least (a candidate with fewer scores worse)."""
+_WILD_CANDIDATES = 8
+"""Candidates drawn per wild cable (up to twice as many while none crosses about right)."""
+
+
+@dataclass(frozen=True, eq=False)
+class _WildArea:
+    """Where a wild cable may run: ``box`` (like ``_Layout.inner`` but reaching to 0.7 widths
+    off the plug tips), and beside it the strips along the hubs' inner edges (for cables that
+    curl back over the hub edge), but not in front of a plug."""
+
+    box: Box
+    edges: tuple[float, float]
+    """Smallest x on the left, largest x on the right (0.8 widths off the hub edges)."""
+    plug_ys: tuple[np.ndarray, np.ndarray]
+    """Connector y on the left and on the right."""
+    clear: float
+    """How far off a connector's axis a cable in a strip must stay."""
+
+    def holds(self, pts: np.ndarray) -> bool:
+        """Whether every point lies in the area."""
+        x0, y0, x1, y1 = self.box
+        x, y = pts[:, 0], pts[:, 1]
+        if not np.all((y >= y0) & (y <= y1) & (x >= self.edges[0]) & (x <= self.edges[1])):
+            return False
+        for strip, ys in ((x < x0, self.plug_ys[0]), (x > x1, self.plug_ys[1])):
+            if strip.any() and np.min(np.abs(y[strip, None] - ys[None, :])) < self.clear:
+                return False
+        return True
+
+
+def _wild_area(layout: _Layout, w: float) -> _WildArea:
+    """The area of a scene's wild cables (``w``: the cable width)."""
+    x0, y0, x1, y1 = layout.inner
+    return _WildArea(
+        box=(x0 - 0.8 * w, y0, x1 + 0.8 * w, y1),
+        edges=(
+            float(layout.starts[:, 0].min()) - 1.0 + 0.8 * w,
+            float(layout.ends[:, 0].max()) + 1.0 - 0.8 * w,
+        ),
+        plug_ys=(layout.starts[:, 1].copy(), layout.ends[:, 1].copy()),
+        clear=0.5 * layout.plug_width + 0.75 * w,
+    )
+
 
 Bend = tuple[float, float, float]
 """(signed turn in radians, smallest radius, share of the bend spent ramping the curvature)."""
@@ -1027,12 +1082,13 @@ def _zigzag(rng: np.random.Generator, w: float) -> list[float | Bend]:
     ]
 
 
-def _curl(rng: np.random.Generator, w: float, s: float) -> list[float | Bend]:
-    """Curling straight back towards the hub after the plug, then away again sideways."""
+def _curl(rng: np.random.Generator, w: float, s: float, back: float) -> list[float | Bend]:
+    """Curling straight back after the plug, towards the hub edge (up to ``back`` x 4.5
+    widths), then away again sideways."""
     return [
-        _tip_bend(rng, s * rng.uniform(0.8, 1.0) * math.pi, w),
-        rng.uniform(0.0, 0.8) * w,
-        (s * rng.uniform(0.4, 0.9) * math.pi, rng.uniform(1.0, 2.2) * w, rng.uniform(0.4, 1.0)),
+        (s * rng.uniform(0.85, 1.0) * math.pi, rng.uniform(0.9, 1.5) * w, rng.uniform(0.3, 1.0)),
+        back * rng.uniform(0.5, 4.5) * w,
+        (-s * rng.uniform(0.3, 0.75) * math.pi, rng.uniform(1.0, 2.2) * w, rng.uniform(0.4, 1.0)),
         rng.uniform(1.0, 3.0) * w,
     ]
 
@@ -1095,35 +1151,30 @@ def _anchored(
 
 
 def _free_feature(
-    rng: np.random.Generator, pose: Pose, w: float, ds: float, box: Box
+    rng: np.random.Generator, pose: Pose, w: float, ds: float, area: _WildArea
 ) -> _Feature | None:
     """A random hairpin, teardrop or S-bend entered at ``pose`` (a hairpin or teardrop maybe
     entered backwards, so that the cable leaves it along the pose), or None if none fits."""
-    kind = rng.random()
-    if kind < 0.4:
-        parts = _hairpin(rng, w)
-    elif kind < 0.7:
-        parts = _teardrop(rng, w, ds)
+    for attempt in range(3):
+        kind = rng.random()
+        if kind < 0.4:
+            parts = _hairpin(rng, w)
+        elif kind < 0.7:
+            parts = _teardrop(rng, w, ds)
+        else:
+            parts = _zigzag(rng, w)
         if parts is None:
-            return None
-    else:
-        parts = _zigzag(rng, w)
-    h = pose[1] + (math.pi if kind < 0.7 and rng.random() < 0.5 else 0.0)
-    for shape in (parts, _mirrored(parts)):
-        feat = _place(shape, (pose[0], h), ds)
-        if _inside(feat.points, box):
-            return feat
+            continue
+        h = pose[1] + (math.pi if kind < 0.7 and rng.random() < 0.5 else 0.0)
+        h += rng.uniform(-1.0, 1.0) * attempt  # later attempts: other headings too
+        for shape in (parts, _mirrored(parts)):
+            feat = _place(shape, (pose[0], h), ds)
+            if area.holds(feat.points):
+                return feat
     return None
 
 
-def _wild_box(layout: _Layout, w: float) -> Box:
-    """Where a wild cable may run: like ``inner`` but reaching to 0.7 widths off the plug
-    tips, so that a cable can curl back over the hub edge."""
-    x0, y0, x1, y1 = layout.inner
-    return (x0 - 0.8 * w, y0, x1 + 0.8 * w, y1)
-
-
-def _dubins_dense(d: _Dubins, bow: float, end: np.ndarray, step: float, r_min: float):
+def _dubins_dense(d: _Dubins, bow: float, end: np.ndarray, step: float, r_min: float) -> np.ndarray:
     """Points about every ``step`` along a turn-straight-turn path, without the start, ending
     on ``end``; the straight is bowed sideways by up to ``bow`` x its length, smoothly (its
     ends keep their heading) and no tighter than ``r_min``."""
@@ -1158,10 +1209,10 @@ def _dubins_dense(d: _Dubins, bow: float, end: np.ndarray, step: float, r_min: f
 
 
 def _wild_bridge(
-    rng: np.random.Generator, pose0: Pose, pose1: Pose, style: _Style, box: Box, step: float
+    rng: np.random.Generator, pose0: Pose, pose1: Pose, style: _Style, area: _WildArea, step: float
 ) -> np.ndarray | None:
     """Dense points from pose0 (left out) to pose1 along a random turn-straight-turn path in
-    ``box``, or None if none fits."""
+    the area, or None if none fits."""
     lo, hi = style.radii
     attempts = (
         (rng.uniform(lo, hi), rng.uniform(lo, hi), style.max_sweep),
@@ -1175,7 +1226,7 @@ def _wild_bridge(
         bow = rng.uniform(-0.12, 0.12)
         for d in options:
             pts = _dubins_dense(d, bow, pose1[0], step, lo)
-            if _inside(pts, box):
+            if area.holds(pts):
                 return pts
     return None
 
@@ -1189,15 +1240,18 @@ def _block_curve(blk: _Block, step: float) -> np.ndarray:
 def _wild_chain(
     rng: np.random.Generator,
     style: _Style,
-    box: Box,
+    area: _WildArea,
     start: Pose,
     end: Pose,
     items: list[Pose | _Block | _Feature],
     step: float,
-) -> list[np.ndarray] | None:
-    """Dense pieces from ``start`` through the items to ``end`` (a feature whose bridge
-    fails is left out), or None if a link fails."""
+    block_curves: dict[int, np.ndarray],
+) -> tuple[list[np.ndarray], int] | None:
+    """Dense pieces from ``start`` through the items to ``end`` and how many features were
+    left out (those that no bridge reached), or None if another link fails.
+    ``block_curves``: the blocks' curves by ``id``."""
     seq = []
+    dropped = 0
     pose = start
     for idx in range(len(items) + 1):
         item = items[idx] if idx < len(items) else None
@@ -1207,30 +1261,32 @@ def _wild_chain(
             goal = item.entry
         else:
             goal = item
-        part = _wild_bridge(rng, pose, goal, style, box, step)
+        part = _wild_bridge(rng, pose, goal, style, area, 2.5 * step)
         if part is None and item is not None and not isinstance(item, (_Block, _Feature)):
             for _retry in range(4):  # same place, another heading
                 goal = (goal[0], rng.uniform(0.0, _TWO_PI))
-                part = _wild_bridge(rng, pose, goal, style, box, step)
+                part = _wild_bridge(rng, pose, goal, style, area, 2.5 * step)
                 if part is not None:
                     break
         if part is None:
             if isinstance(item, _Feature):
+                dropped += 1
                 continue
             return None
         seq.append(part)
         if isinstance(item, _Block):
-            seq.append(_block_curve(item, step)[1:])
+            seq.append(block_curves[id(item)][1:])
             pose = item.exit
         elif isinstance(item, _Feature):
             seq.append(item.points[1:])
             pose = item.exit
         else:
             pose = goal
-    return seq
+    return seq, dropped
 
 
 def _wild_style(rng: np.random.Generator, layout: _Layout, width: float) -> _Style:
+    """Like ``_random_style``, with turns down to 3 widths of radius."""
     x0, y0, x1, y1 = layout.region
     height = (y1 - y0) * rng.uniform(0.6, 1.0)
     top = y0 + rng.uniform(0.0, y1 - y0 - height)
@@ -1259,6 +1315,91 @@ def _curl_sense(layout: _Layout, cable: int, side: int, w: float) -> float:
     return 0.0
 
 
+@dataclass(frozen=True, eq=False)
+class _WildEnds:
+    """The fixed ends of a wild cable: the leads out of its plugs, maybe curls."""
+
+    head: list[np.ndarray]
+    """Dense pieces from the left connector to ``start``."""
+    tail: list[np.ndarray]
+    """Dense pieces after ``end`` to the right connector."""
+    start: Pose
+    end: Pose
+    curls: int
+
+
+def _wild_ends(
+    rng: np.random.Generator, layout: _Layout, cable: int, area: _WildArea, w: float, ds: float
+) -> _WildEnds:
+    """Leads straight out of both plugs (0.8-2.8 widths past the plug tips), each curling
+    back towards its hub edge with a chance of 0.3."""
+    c0, c1 = layout.starts[cable], layout.ends[cable]
+    reach = 0.8 * layout.plug_length
+    curls = [rng.random() < 0.3, rng.random() < 0.3]
+    d0, d1 = (reach + rng.uniform(*((1.2, 2.8) if c else (0.8, 2.5))) * w for c in curls)
+    lead0 = c0 + np.linspace(0.0, d0, math.ceil(d0 / ds) + 1)[:, None] * (1.0, 0.0)
+    lead1 = c1 - np.linspace(d1, 0.0, math.ceil(d1 / ds) + 1)[:, None] * (1.0, 0.0)
+    start: Pose = (lead0[-1], 0.0)
+    end: Pose = (lead1[0], 0.0)
+    head, tail = [lead0], [lead1[1:]]
+    made = 0
+    for side, curl in enumerate(curls):
+        if not curl:
+            continue
+        s = _curl_sense(layout, cable, side, w)
+        s = s if s and rng.random() < 0.7 else _sense(rng)  # +1: towards +y
+        pose: Pose = start if side == 0 else (end[0], math.pi)  # out of the plug
+        for back in (1.0, 0.6, 0.3, 0.1):
+            feat = _place(_curl(rng, w, s if side == 0 else -s, back), pose, ds)
+            if area.holds(feat.points):
+                made += 1
+                if side == 0:
+                    head.append(feat.points[1:])
+                    start = feat.exit
+                else:
+                    tail.insert(0, feat.points[::-1][1:])
+                    end = (feat.points[-1], feat.exit_heading + math.pi)
+                break
+    return _WildEnds(head, tail, start, end, made)
+
+
+def _wild_items(
+    rng: np.random.Generator,
+    waypoints: list[Pose],
+    n_free: int,
+    extra: list[_Block | _Feature],
+    start: Pose,
+    area: _WildArea,
+    w: float,
+) -> list[Pose | _Block | _Feature]:
+    """The waypoints, up to ``n_free`` of them turned into tight features, with the blocks
+    and anchored features of ``extra`` inserted where the drift passes their place."""
+    items: list[Pose | _Block | _Feature] = list(waypoints)
+    for j in rng.permutation(len(items))[:n_free]:
+        feat = _free_feature(rng, waypoints[j], w, _WILD_STEP * w, area)
+        if feat is not None:
+            items[j] = feat
+    for it in extra:
+        xs = np.array([start[0][0]] + [_wild_item_x(x) for x in items])
+        items.insert(int(np.searchsorted(xs, it.centre[0])), it)
+    return items
+
+
+def _wild_touch(
+    rng: np.random.Generator, hosts: list[np.ndarray], area: _WildArea, w: float
+) -> _Feature | None:
+    """A hairpin or teardrop whose tip touches or pokes through an earlier cable."""
+    ds = _WILD_STEP * w
+    for _try in range(3):
+        host = hosts[int(rng.integers(0, len(hosts)))]
+        parts = _hairpin(rng, w) if rng.random() < 0.5 else _teardrop(rng, w, ds)
+        if parts is not None:
+            feat = _anchored(rng, parts, host, w, ds)
+            if area.holds(feat.points):
+                return feat
+    return None
+
+
 def _wild_candidate(
     rng: np.random.Generator,
     layout: _Layout,
@@ -1270,87 +1411,55 @@ def _wild_candidate(
 ) -> _Candidate | None:
     """One random wild cable from its left connector to its right one, or None if rejected.
 
-    ``hosts`` are the earlier cables (evenly sampled), for hairpin tips that touch them.
+    Like ``_candidate``: oriented waypoints drifting from left to right, joined by gentle
+    turn-straight-turn paths, with the overlap blocks on the way; in addition 2-4 waypoints
+    become hairpins, teardrops or sharp S-bends, the plugs may have curls, and (with a chance
+    of 0.8) a hairpin or teardrop tip meets one of the earlier cables ``hosts`` (evenly
+    sampled).
     """
     w = width
     ds = _WILD_STEP * w
-    box = _wild_box(layout, w)
-    c0, c1 = layout.starts[cable], layout.ends[cable]
-    reach = 0.8 * layout.plug_length
-    curls = [rng.random() < 0.3, rng.random() < 0.3]
-    d0, d1 = (reach + rng.uniform(*((1.5, 3.0) if c else (0.8, 2.5))) * w for c in curls)
-    n0, n1 = math.ceil(d0 / ds), math.ceil(d1 / ds)
-    lead0 = c0 + np.linspace(0.0, d0, n0 + 1)[:, None] * (1.0, 0.0)
-    lead1 = c1 - np.linspace(d1, 0.0, n1 + 1)[:, None] * (1.0, 0.0)
-    start: Pose = (lead0[-1], 0.0)
-    end: Pose = (lead1[0], 0.0)
-    head: list[np.ndarray] = [lead0]
-    tail: list[np.ndarray] = [lead1[1:]]
-    for side, curl in enumerate(curls):
-        if not curl:
-            continue
-        s = _curl_sense(layout, cable, side, w)
-        s = s if s and rng.random() < 0.7 else _sense(rng)
-        pose: Pose = start if side == 0 else (end[0], math.pi)
-        for _try in range(3):  # a curl away from the plug side's y (+1 = +y) either side
-            parts = _curl(rng, w, s if side == 0 else -s)
-            feat = _place(parts, pose, ds)
-            if _inside(feat.points, box):
-                if side == 0:
-                    head.append(feat.points[1:])
-                    start = feat.exit
-                else:
-                    tail.insert(0, feat.points[::-1][1:])
-                    end = (feat.points[-1], feat.exit_heading + math.pi)
-                break
+    area = _wild_area(layout, w)
+    ends = _wild_ends(rng, layout, cable, area, w, ds)
+    start, end = ends.start, ends.end
     style = _wild_style(rng, layout, w)
     lo_len, hi_len = length_range
     target = rng.uniform(lo_len, hi_len)
     span = end[0][0] - start[0][0]
     leg = style.leg_scale * math.hypot(span / 6, 0.4 * (style.band[1] - style.band[0]))
     n_free = int(rng.integers(2, 5))
-    anchored = bool(hosts) and rng.random() < 0.6
-    k = max(1, min(round(target / leg) - 1, 40) - len(blocks))
+    touch = bool(hosts) and rng.random() < 0.8
+    k_min = 0 if blocks or touch else 1
+    k = max(k_min, min(round(0.75 * target / leg), 40) - len(blocks))
+    curves = {id(b): _block_curve(b, ds) for b in blocks}
+    extra: list[_Block | _Feature] = list(blocks)
+    feat = _wild_touch(rng, hosts, area, w) if touch else None
+    if feat is not None:
+        extra.append(feat)
     for _ in range(10):
-        items: list[Pose | _Block | _Feature] = list(
-            _waypoints(rng, k, start, end, style, layout.region)
-        )
-        for j in rng.permutation(k)[:n_free]:
-            feat = _free_feature(rng, items[j], w, ds, box)
-            if feat is not None:
-                items[j] = feat
-        extra: list[_Block | _Feature] = list(blocks)
-        if anchored:
-            for _try in range(3):
-                host = hosts[int(rng.integers(0, len(hosts)))]
-                parts = _hairpin(rng, w) if rng.random() < 0.5 else _teardrop(rng, w, ds)
-                if parts is None:
-                    continue
-                feat = _anchored(rng, parts, host, w, ds)
-                if _inside(feat.points, box):
-                    extra.append(feat)
-                    break
-        for it in extra:  # where the drift passes its place
-            xs = np.array([start[0][0]] + [_wild_item_x(x) for x in items])
-            items.insert(int(np.searchsorted(xs, it.centre[0])), it)
-        seq = _wild_chain(rng, style, box, start, end, items, ds)
-        if seq is None:
+        waypoints = _waypoints(rng, k, start, end, style, layout.region)
+        items = _wild_items(rng, waypoints, n_free, extra, start, area, w)
+        chain = _wild_chain(rng, style, area, start, end, items, ds, curves)
+        if chain is None:
             return None
-        path = _resample(np.vstack(head + seq + tail), _WILD_CTRL * w)
+        seq, dropped = chain
+        path = np.vstack(ends.head + seq + ends.tail)
+        length = float(_arc_length(path)[-1])
+        if not lo_len <= length <= hi_len:
+            # Fewer or more waypoints, in proportion to the length missing (or, with as few
+            # as can be, another draw).
+            change = round((target - length) * (k + 1) / length)
+            change = change or (1 if length < lo_len else -1)
+            k = max(k_min, k + int(np.clip(change, -3, 3)))
+            continue
+        path = _resample(path, _WILD_CTRL * w)
         ctrl = np.vstack([path[:1], path[:1], path, path[-1:], path[-1:]])
         pts, curv = _bspline(ctrl, spacing=_WILD_CTRL * w)
-        length = float(_arc_length(pts)[-1])
-        if length < lo_len:
-            k += 1
-        elif length > hi_len:
-            if k <= 1:
-                return None
-            k -= 1
-        else:
-            if curv.max() * WILD_MIN_BEND_RADIUS_WIDTHS * w > 1.0:
-                logger.debug("cable %d: candidate bends at %.1f px radius", cable, 1 / curv.max())
-                return None
-            return _Candidate(ctrl, _Poly(pts), blocks)
+        if curv.max() * WILD_MIN_BEND_RADIUS_WIDTHS * w > 1.0:
+            logger.debug("cable %d: candidate bends at %.1f px radius", cable, 1 / curv.max())
+            return None
+        tight = sum(isinstance(it, _Feature) for it in items) - dropped + ends.curls
+        return _Candidate(ctrl, _Poly(_resample(pts, 0.6 * w)), blocks, tight)
     return None
 
 
@@ -1394,11 +1503,56 @@ def _score(
     return len(events), accidental, xy
 
 
+def _steer_length(
+    lengths: tuple[float, float], full: tuple[float, float], cand: _Candidate, excess: float
+) -> tuple[float, float]:
+    """The length range for the next wild candidate: below this one's length if it crossed
+    too often (``excess`` > 1), above if too rarely; at least 40% as wide as ``full``."""
+    lo, hi = lengths
+    got, span = float(cand.poly.arc[-1]), 0.4 * (full[1] - full[0])
+    if excess > 1:
+        hi = max(lo + span, min(hi, 0.97 * got))
+    elif excess < -1:
+        lo = min(hi - span, max(lo, 1.03 * got))
+    return lo, hi
+
+
+def _draw_blocks(
+    rng: np.random.Generator,
+    n_blocks: int,
+    cable: int,
+    dense: list[np.ndarray],
+    hit_points: np.ndarray,
+    width: float,
+    box: Box,
+    retries: int,
+) -> list[_Block]:
+    """Up to ``n_blocks`` overlaps of ``cable`` over random earlier cables, each tried on
+    ``1 + retries`` random hosts."""
+    blocks: list[_Block] = []
+    for _ in range(n_blocks):
+        avoid = np.vstack([hit_points, *(b.centre[None, :] for b in blocks)])
+        for _try in range(1 + retries):
+            host = int(rng.integers(0, cable))
+            blk = _make_block(rng, host, dense[host], avoid, width, box)
+            if blk is not None:
+                blocks.append(blk)
+                break
+    return blocks
+
+
 def _generate_cables(
-    spec: SceneSpec, layout: _Layout, rng: np.random.Generator, n_candidates: int = 10
+    spec: SceneSpec, layout: _Layout, rng: np.random.Generator, n_candidates: int | None = None
 ) -> tuple[list[np.ndarray], int]:
-    """Evenly sampled centrelines of all cables, and how many overlaps were made on purpose."""
+    """Evenly sampled centrelines of all cables, and how many overlaps were made on purpose.
+
+    ``n_candidates``: random curves drawn per cable (default 10, wild cables 8, and up to
+    twice as many while none crosses about right: their crossing counts scatter more).
+    """
     n, w = spec.n_cables, spec.cable_width_px
+    wild = spec.curve_style == "wild"
+    if n_candidates is None:
+        n_candidates = _WILD_CANDIDATES if wild else 10
     nominal = CABLE_LENGTH_CM * spec.px_per_cm
     length_range = (CABLE_LENGTH_RANGE[0] * nominal, CABLE_LENGTH_RANGE[1] * nominal)
     # Guest cables of the overlaps: 1, 2, .. n-1 in turn, each over a random earlier cable.
@@ -1410,32 +1564,34 @@ def _generate_cables(
     crossings = 0
     hit_points = np.zeros((0, 2))
     made = 0
-    wild = spec.curve_style == "wild"
     for i in range(n):
         want = spec.crossings_target * _crossing_share(i, n, _WILD_SELF_WEIGHT if wild else 0.3)
         n_blocks = guests.count(i)
         best: tuple[float, _Candidate, int, np.ndarray] | None = None
         tries = 0
-        while tries < 6 * n_candidates and (best is None or tries < n_candidates):
+        lengths = length_range  # wild: steered towards lengths that cross about right
+        while tries < 6 * n_candidates and (
+            best is None
+            or tries < n_candidates
+            or (wild and tries < 2 * n_candidates and best[0] > 2.5)
+        ):
             tries += 1
-            blocks = []
-            for _ in range(n_blocks):
-                avoid = np.vstack([hit_points, *(b.centre[None, :] for b in blocks)])
-                host = int(rng.integers(0, i))
-                blk = _make_block(rng, host, dense[host], avoid, w, layout.inner)
-                if blk is not None:
-                    blocks.append(blk)
+            # Wild hosts have fewer calm stretches for an overlap: try more of them.
+            blocks = _draw_blocks(
+                rng, n_blocks, i, dense, hit_points, w, layout.inner, 3 if wild else 0
+            )
             if wild:
-                cand = _wild_candidate(rng, layout, i, blocks, length_range, w, dense)
+                cand = _wild_candidate(rng, layout, i, blocks, lengths, w, dense)
             else:
                 cand = _candidate(rng, layout, i, blocks, length_range, w)
             if cand is None:
                 continue
-            if wild:
-                count, bad, xy = _score(cand, chosen, w, WILD_MIN_BEND_RADIUS_WIDTHS)
-            else:
-                count, bad, xy = _score(cand, chosen, w)
+            bend = WILD_MIN_BEND_RADIUS_WIDTHS if wild else MIN_BEND_RADIUS_WIDTHS
+            count, bad, xy = _score(cand, chosen, w, bend)
             score = abs(crossings + count - want) + 6.0 * bad + 10.0 * (n_blocks - len(blocks))
+            if wild:  # several tight shapes per cable
+                score += 3.0 * max(0, _WILD_MIN_TIGHT - cand.tight)
+                lengths = _steer_length(lengths, length_range, cand, crossings + count - want)
             if best is None or score < best[0]:
                 best = (score, cand, count, xy)
             if best[0] <= 0.5 and tries >= 4:

@@ -284,6 +284,8 @@ def test_bad_specs_raise_a_scene_error() -> None:
         SceneSpec(n_hubs=3)
     with pytest.raises(ValueError):
         SceneSpec(cable_width_px=0.0)
+    with pytest.raises(SceneError, match="curve_style"):
+        tier_spec(1, curve_style="curly")
 
 
 def test_4k_scene_scales_with_the_image() -> None:
@@ -405,3 +407,170 @@ def test_render_paths_rejects_bad_input() -> None:
         render_paths([np.array([[1.0, 1.0]])], spec)
     with pytest.raises(SceneError):
         render_paths([np.array([[1.0, 1.0], [50.0, 50.0]])], spec, hubs=[(10, 10, 5, 50)])
+
+
+# ------------------------------------------------------------------ wild curve style
+
+WILD_SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def wild_gts() -> dict[int, list[dict]]:
+    """Ground truths of wild scenes, by tier."""
+    return {
+        tier: [
+            render_scene(tier_spec(tier, curve_style="wild"), seed).ground_truth
+            for seed in WILD_SEEDS
+        ]
+        for tier in (1, 2, 3, 4)
+    }
+
+
+def _all_wild(wild_gts: dict[int, list[dict]]) -> list[dict]:
+    return [gt for gts in wild_gts.values() for gt in gts]
+
+
+def _radii(path: np.ndarray) -> np.ndarray:
+    """Radius of curvature at every inner point: of the circle through it and its neighbours."""
+    a, b, c = path[:-2], path[1:-1], path[2:]
+    ab, bc, ca = (np.hypot(*(q - p).T) for p, q in ((a, b), (b, c), (c, a)))
+    u, v = b - a, c - a
+    twice_area = np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+    with np.errstate(divide="ignore"):
+        return ab * bc * ca / (2 * twice_area)
+
+
+def _tight_bends(path: np.ndarray, below: float) -> int:
+    """How many separate stretches of the path bend with a radius under ``below`` px."""
+    tight = np.concatenate([[0], (_radii(path) < below).astype(np.int8), [0]])
+    return int(np.sum(np.diff(tight) == 1))
+
+
+def test_wild_style_is_deterministic_and_unlike_the_smooth_one() -> None:
+    spec = tier_spec(2, curve_style="wild")
+    a, b = render_scene(spec, seed=3), render_scene(spec, seed=3)
+    assert np.array_equal(a.image, b.image)
+    assert a.ground_truth == b.ground_truth
+    smooth = render_scene(tier_spec(2), seed=3)
+    assert not np.array_equal(a.image, smooth.image)
+    assert tier_spec(2).curve_style == "smooth" and spec.curve_style == "wild"
+
+
+def test_wild_ground_truth_follows_the_contract(wild_gts: dict[int, list[dict]]) -> None:
+    for tier, gts in wild_gts.items():
+        for gt in gts:
+            assert gt.keys() >= GT_KEYS
+            assert json.loads(json.dumps(gt)) == gt
+            assert gt["tier"] == tier and len(gt["cables"]) == tier_spec(tier).n_cables
+            assert [c["id"] for c in gt["cables"]] == list(range(len(gt["cables"])))
+            assert gt["crossings"] == len(gt["crossing_points"])
+            for cable in gt["cables"]:
+                path = np.asarray(cable["path"])
+                steps = np.hypot(*np.diff(path, axis=0).T)
+                assert steps.min() > 0.0 and steps.max() <= 2.0
+                assert cable["connectors"] == [cable["path"][0], cable["path"][-1]]
+                assert cable["length_px"] == pytest.approx(steps.sum(), abs=1e-6)
+        gt = gts[0]
+        n, n_tan, points = count_crossings(_paths(gt), cable_width_px=gt["cable_width_px"])
+        assert (n, n_tan) == (gt["crossings"], gt["tangential_crossings"])
+        assert points == gt["crossing_points"]
+
+
+def test_wild_cables_bend_tightly_but_never_fold(wild_gts: dict[int, list[dict]]) -> None:
+    gts = _all_wild(wild_gts)
+    smallest, with_tight, tight_per_cable = [], 0, []
+    for gt in gts:
+        w = gt["cable_width_px"]
+        radii = [_radii(p) / w for p in _paths(gt)]
+        smallest.append(min(r.min() for r in radii))
+        with_tight += any(r.min() < 1.5 for r in radii)
+        tight_per_cable += [_tight_bends(p, 1.5 * w) for p in _paths(gt)]
+    # Hairpins, teardrops and sharp S-bends: several per cable, the tightest about 0.6 widths.
+    assert with_tight >= 0.8 * len(gts)
+    assert np.mean(tight_per_cable) >= 2.0
+    assert min(smallest) >= 0.5
+    assert np.mean(smallest) < 1.0
+    # A smooth cable has none of that.
+    gt = render_scene(tier_spec(3), seed=0).ground_truth
+    assert min(_radii(p).min() for p in _paths(gt)) > 2.0 * gt["cable_width_px"]
+
+
+def test_wild_crossings_are_near_the_tier_targets(wild_gts: dict[int, list[dict]]) -> None:
+    for tier, gts in wild_gts.items():
+        spec = tier_spec(tier)
+        target = spec.crossings_target
+        assert 0.75 * target <= np.mean([g["crossings"] for g in gts]) <= 1.25 * target
+        assert np.mean([g["tangential_made"] for g in gts]) >= spec.tangential_target - 0.5
+        tangential = np.mean([g["tangential_crossings"] for g in gts])
+        assert spec.tangential_target - 1 <= tangential <= spec.tangential_target + 3
+    # Teardrops cross themselves at the neck.
+    self_crossings = [
+        sum(c["cables"][0] == c["cables"][1] for c in g["crossing_points"])
+        for g in _all_wild(wild_gts)
+    ]
+    assert np.mean(self_crossings) >= 2
+
+
+def test_wild_cables_stay_in_the_image_off_hubs_and_plugs(wild_gts: dict[int, list[dict]]) -> None:
+    for gt in _all_wild(wild_gts):
+        w, ppcm = gt["cable_width_px"], gt["px_per_cm"]
+        plug_len, plug_w = PLUG_LENGTH_CM * ppcm, max(0.9 * ppcm, 1.6 * w)
+        paths = _paths(gt)
+        plugs = []  # (x0, x1, y, cable) of every plug's box
+        for k, p in enumerate(paths):
+            plugs.append((p[0, 0] - 0.2 * plug_len, p[0, 0] + 0.8 * plug_len, p[0, 1], k))
+            plugs.append((p[-1, 0] - 0.8 * plug_len, p[-1, 0] + 0.2 * plug_len, p[-1, 1], k))
+        for k, path in enumerate(paths):
+            assert path.min() >= 0
+            assert path[:, 0].max() <= gt["width"] - 1 and path[:, 1].max() <= gt["height"] - 1
+            for x0, y0, x1, y1 in gt["hubs"]:
+                inside = (path[:, 0] >= x0) & (path[:, 0] <= x1)
+                inside &= (path[:, 1] >= y0) & (path[:, 1] <= y1)
+                assert not inside.any()
+            for x0, x1, y, owner in plugs:  # never hidden under another cable's plug
+                if owner != k:
+                    under = (path[:, 0] >= x0) & (path[:, 0] <= x1)
+                    under &= np.abs(path[:, 1] - y) <= plug_w / 2
+                    assert not under.any()
+
+
+def test_wild_cables_leave_their_plugs_along_the_axis(wild_gts: dict[int, list[dict]]) -> None:
+    for gt in _all_wild(wild_gts):
+        w = gt["cable_width_px"]
+        reach = 0.8 * PLUG_LENGTH_CM * gt["px_per_cm"] + 0.5 * w  # hidden part + half a width
+        for path in _paths(gt):
+            for end, direction in ((path, 1.0), (path[::-1], -1.0)):
+                s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(end, axis=0).T))])
+                lead = end[s <= reach]
+                assert np.all(np.abs(lead[:, 1] - end[0, 1]) <= 0.05 * w)
+                assert np.all(np.diff(lead[:, 0]) * direction > 0)
+
+
+def test_wild_cables_are_as_long_as_smooth_ones(wild_gts: dict[int, list[dict]]) -> None:
+    for gt in _all_wild(wild_gts):
+        nominal = CABLE_LENGTH_CM * gt["px_per_cm"]
+        for cable in gt["cables"]:
+            assert 0.6 * nominal <= cable["length_px"] <= 1.05 * nominal
+
+
+def test_wild_tips_meet_other_cables(wild_gts: dict[int, list[dict]]) -> None:
+    """In scenes of 3-4 cables, hairpin or teardrop tips come within a width of others."""
+    met = 0
+    for gt in wild_gts[3] + wild_gts[4]:
+        w, paths = gt["cable_width_px"], _paths(gt)
+        for k, path in enumerate(paths):
+            tips = path[1:-1][_radii(path) < 1.5 * w]
+            others = [p for j, p in enumerate(paths) if j != k]
+            if len(tips) and others:
+                d = np.hypot(*(tips[:, None, :] - np.vstack(others)[None, :, :]).transpose(2, 0, 1))
+                met += bool(d.min() < 1.3 * w)
+    assert met >= len(wild_gts[3]) + len(wild_gts[4])
+
+
+def test_wild_scene_at_another_size_scales_its_bends() -> None:
+    gt = render_scene(tier_spec(1, 1280, 720, curve_style="wild"), seed=4).ground_truth
+    w = gt["cable_width_px"]
+    assert w == pytest.approx(6.0)
+    for path in _paths(gt):
+        assert np.hypot(*np.diff(path, axis=0).T).max() <= 2.0
+        assert _radii(path).min() >= 0.5 * w
