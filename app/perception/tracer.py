@@ -160,6 +160,39 @@ class CableTracer:
         # The heading of the chord over the first step, so that the step follows the arc.
         return _StepChoice(float(phi0[i] + 0.5 * k * self._step), float(coverage[i]))
 
+    def _dead_end_ahead(self, x: float, y: float, heading: float) -> bool:
+        """No cable straight ahead (within 10 degrees), over the next two widths."""
+        angles = heading + np.radians(np.array([-10.0, 0.0, 10.0]))
+        r = self._short_r
+        on = self._on_mask(x + np.outer(np.cos(angles), r), y + np.outer(np.sin(angles), r))
+        return bool(on.mean(axis=1).max() < 0.5)
+
+    def _turn_in_wedge(self, x: float, y: float, heading: float):
+        """At a dead end: is it the tip of a hairpin so tight that its two legs touch (a
+        wedge of cable wider than one, behind the tip)? Then the point on the other leg beside
+        us and the reversed heading; else None."""
+        w = self._width
+        nx, ny = -math.sin(heading), math.cos(heading)
+        targets = []
+        for d in (1.0 * w, 2.0 * w, 3.0 * w):
+            cx = x - d * math.cos(heading)
+            cy = y - d * math.sin(heading)
+            section = self._cross_section(cx, cy, heading)
+            if section is None:
+                return None
+            centre, width = section
+            if not (1.4 * w <= width <= 2.6 * w):
+                return None  # one cable (a plain dead end) or a wide crossing
+            lo, hi = centre - 0.5 * width, centre + 0.5 * width
+            # We run along one side of the wedge; the other leg is along the other side.
+            targets.append(lo + 0.5 * w if abs(lo) > abs(hi) else hi - 0.5 * w)
+        target = float(np.mean(targets))
+        if abs(target) < 0.5 * w:
+            return None
+        px = x - 1.0 * w * math.cos(heading) + target * nx
+        py = y - 1.0 * w * math.sin(heading) + target * ny
+        return px, py, _wrap(heading + math.pi)
+
     def _recover(self, x: float, y: float, heading: float, recent: np.ndarray) -> float | None:
         """After losing the cable: is there a hairpin? The continuation may point almost
         backwards, beside the stretch just traced; look all round, away from that stretch."""
@@ -304,6 +337,19 @@ class CableTracer:
                 )
                 if sharp.coverage >= 0.9:
                     choice = sharp
+            kinked = abs(_wrap(choice.heading - heading)) > math.radians(20.0)
+            dead_end = choice.coverage < cfg.min_coverage or (
+                kinked and self._dead_end_ahead(x, y, heading)
+            )
+            if dead_end and self._bridge_gap(x, y, predicted) is None:
+                turn = self._turn_in_wedge(x, y, heading)
+                if turn is not None:
+                    # The needle-sharp tip of a hairpin: carry on down its other leg.
+                    x, y, heading = turn
+                    points.append((x, y))
+                    curvature = 0.0
+                    in_junction_prev = False
+                    continue
             if choice.coverage < cfg.min_coverage and self._bridge_gap(x, y, predicted) is None:
                 recent = np.array(points[-int(8 * w / self._step) - 1 :], np.float64)
                 back = self._recover(x, y, heading, recent)
