@@ -126,7 +126,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     """Render a synthetic test scene and its ground truth."""
     from app.scenes.synthetic import render_scene, tier_spec
 
-    spec = tier_spec(args.tier, width=args.width, height=args.height)
+    spec = tier_spec(args.tier, width=args.width, height=args.height, curve_style=args.style)
     if args.polarity:
         import dataclasses
 
@@ -155,6 +155,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         seed=args.seed,
         width=args.width,
         height=args.height,
+        curve_style=args.style,
         config_path=args.config,
         samples_dir=args.samples,
         out_dir=Path(args.out) if args.out else None,
@@ -220,6 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
     p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"))
+    p.add_argument(
+        "--style",
+        choices=("smooth", "wild"),
+        default="smooth",
+        help="smooth cables, or wild ones (tight hairpins and teardrops)",
+    )
     p.add_argument("--format", choices=("png", "jpg"), default="png")
     p.add_argument("--out", help="output folder (default: runs/scenes)")
     p.set_defaults(func=cmd_scene)
@@ -232,6 +239,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
+    p.add_argument(
+        "--style",
+        choices=("smooth", "wild"),
+        default="smooth",
+        help="generated cables: smooth, or wild (tight hairpins and teardrops)",
+    )
     p.add_argument("--config", help="a perception YAML overriding the default")
     p.add_argument("--samples", help="also score the scenes (image + JSON pairs) in this folder")
     p.add_argument("--out", help="write bench_perception.json here")

@@ -5,7 +5,9 @@ project's own test-scene generator (app/scenes/synthetic.py), traces each with t
 perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
 table: percent correct (mean and standard deviation), scenes with every connector found (no
 missing, no invented one), cables fully correct, hallucinated paths, and time per cable by
-stage. Optional ``samples_dir`` adds a row for a folder of foreign scenes (image + JSON pairs).
+stage. ``curve_style`` picks the generator's smooth or wild cables (tight hairpins and
+teardrops). Optional ``samples_dir`` adds a row for a folder of foreign scenes (image + JSON
+pairs).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from app.config import PerceptionConfig, load_perception_config
+from app.errors import TraceError
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
@@ -106,6 +109,7 @@ def run_perception_bench(
     seed: int,
     width: int = 1920,
     height: int = 1080,
+    curve_style: str = "smooth",
     config_path: str | None = None,
     samples_dir: str | None = None,
     out_dir: Path | None = None,
@@ -114,16 +118,19 @@ def run_perception_bench(
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``)."""
     from app.scenes.synthetic import render_scene, tier_spec
 
+    if samples_dir and not Path(samples_dir).is_dir():
+        raise TraceError(f"{samples_dir}: no such folder")
     cfg = cfg or load_perception_config(config_path)
     rows: list[RowStats] = []
     total = len(tiers) * per_tier
     done = 0
     started = time.perf_counter()
     for tier in tiers:
-        row = RowStats(name=f"tier {tier} ({width}x{height})")
+        row = RowStats(name=f"tier {tier} ({width}x{height}, {curve_style})")
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
-            scene = render_scene(tier_spec(tier, width=width, height=height), seed=scene_seed)
+            spec = tier_spec(tier, width=width, height=height, curve_style=curve_style)
+            scene = render_scene(spec, seed=scene_seed)
             gt = SceneGroundTruth.from_dict(scene.ground_truth, source=f"tier{tier}/{scene_seed}")
             pct = row.add(gt, perceive(scene.image, cfg))
             logger.info("tier %d seed %d: %.1f%%", tier, scene_seed, pct)
