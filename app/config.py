@@ -115,6 +115,9 @@ class TracerConfig:
     min_cable_widths: float = _bounded(
         0.0, 1000.0, "a trace reaches no connector before it is this many widths long"
     )
+    same_hub_pairs: bool = field(
+        metadata={"doc": "may a cable link two connectors of one hub (false: hub to hub only)"}
+    )
     max_length_factor: float = _bounded(
         1.0, 10.0, "a trace is at most this many times the total cable length in the mask"
     )

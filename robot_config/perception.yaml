@@ -72,6 +72,8 @@ tracer:
   arrive_radius_widths: 2.0
   # a trace reaches no connector before it is this many widths long [0..1000]
   min_cable_widths: 10.0
+  # may a cable link two connectors of one hub (false: hub to hub only, as in the cell)
+  same_hub_pairs: false
   # a trace is at most this many times the total cable length in the mask [1..10]
   max_length_factor: 1.5
   # times a trace may pass one place at one heading [1..20]

@@ -35,7 +35,22 @@ SECTIONS: dict[str, type] = {
 
 
 def all_fields() -> list[tuple[str, dataclasses.Field]]:
-    return [(sec, f) for sec, cls in SECTIONS.items() for f in dataclasses.fields(cls)]
+    """Every numeric field (each has an allowed range); switches are tested on their own."""
+    return [
+        (sec, f)
+        for sec, cls in SECTIONS.items()
+        for f in dataclasses.fields(cls)
+        if "range" in f.metadata
+    ]
+
+
+def switch_fields() -> list[tuple[str, dataclasses.Field]]:
+    return [
+        (sec, f)
+        for sec, cls in SECTIONS.items()
+        for f in dataclasses.fields(cls)
+        if "range" not in f.metadata
+    ]
 
 
 def field_ids() -> list[str]:
@@ -311,3 +326,19 @@ def test_float_ranges_are_finite() -> None:
     for sec, f in all_fields():
         lo, hi = f.metadata["range"]
         assert math.isfinite(lo) and math.isfinite(hi) and lo <= hi, f"{sec}.{f.name}"
+
+
+@pytest.mark.parametrize(
+    ("sec", "f"), switch_fields(), ids=[f"{s}.{f.name}" for s, f in switch_fields()]
+)
+def test_switches_load_as_booleans_and_refuse_anything_else(
+    sec: str, f: dataclasses.Field, tmp_path: Path
+) -> None:
+    shipped = getattr(getattr(load_perception_config(), sec), f.name)
+    assert type(shipped) is bool
+    flipped = user_file(tmp_path, yaml.safe_dump({sec: {f.name: not shipped}}), "flip.yaml")
+    assert getattr(getattr(load_perception_config(flipped), sec), f.name) is (not shipped)
+    for bad in (1, "yes", 0.0):
+        path = user_file(tmp_path, yaml.safe_dump({sec: {f.name: bad}}), "bad.yaml")
+        with pytest.raises(ConfigError, match=f.name):
+            load_perception_config(path)

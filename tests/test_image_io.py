@@ -219,7 +219,8 @@ def test_oversized_image_refused(tmp_path: Path) -> None:
     big = tmp_path / "big.png"
     _write_big_png(big, 9000, 8000)  # 72 Mpx > MAX_PIXELS, about 200 kB on disk
     assert MAX_PIXELS < 9000 * 8000
-    assert_refused(big, "9000x8000")
+    # Refused from the header's size, before decoding (OpenCV's limit is set to ours).
+    assert_refused(big, str(MAX_PIXELS), "pixels")
 
 
 def test_header_claiming_a_gigapixel_is_refused(tmp_path: Path) -> None:

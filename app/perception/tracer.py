@@ -408,6 +408,9 @@ class CableTracer:
             if travelled > min_travel:
                 j = self._label_at(self._arrival, x, y)
                 if j >= 0 and j != connector.id:
+                    if self._same_hub(connector, j) and not cfg.same_hub_pairs:
+                        # Cables run from hub to hub: back at its own hub, the trace went wrong.
+                        return self._result(connector, points, StopReason.HUB, None)
                     return self._result(connector, points, StopReason.CONNECTOR, j)
                 hub = self._label_at(self._hub_labels, x, y)
                 if hub >= 0:
@@ -419,6 +422,10 @@ class CableTracer:
                     return self._result(connector, points, StopReason.LOOP, None)
                 last_key = key
         return self._result(connector, points, StopReason.MAX_LENGTH, None)
+
+    def _same_hub(self, connector: Connector, other: int) -> bool:
+        hub = connector.hub
+        return hub is not None and self._connectors[other].hub == hub
 
     def _mark(self, own: np.ndarray, x: float, y: float, n: int) -> None:
         """Record that point ``n`` of the trace is at (x, y) (working coordinates)."""
