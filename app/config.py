@@ -76,6 +76,9 @@ class HubConfig:
     plug_gap_widths: float = _bounded(
         0.0, 20.0, "a cable ending this close to a hub, pointing at it, is plugged into it"
     )
+    min_connector_score: float = _bounded(
+        0.0, 1.0, "share of the first three widths out from a connector that must be cable"
+    )
     max_connector_extent_widths: float = _bounded(
         1.0, 20.0, "a connector's extent along the hub border, at most"
     )

@@ -36,6 +36,8 @@ hubs:
   contact_band_widths: 0.5
   # a cable ending this close to a hub, pointing at it, is plugged into it [0..20]
   plug_gap_widths: 4.0
+  # share of the first three widths out from a connector that must be cable [0..1]
+  min_connector_score: 0.45
   # a connector's extent along the hub border, at most [1..20]
   max_connector_extent_widths: 4.0
   # two connectors on one hub are at least this far apart [0.5..20]

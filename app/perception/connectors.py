@@ -107,6 +107,8 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
         xy = border.mean(axis=0)
         heading = _outward_normal(seg, hubs[hub], xy)
         score = _ray_coverage(seg.mask, xy, heading, 3.0 * w)
+        if score < cfg.min_connector_score:
+            continue  # a cable touching the hub's side, not a plug or cable leaving it
         found.append((hub, xy, heading, score, None))
         accepted.append(i)
     found = _merge_close(found, cfg.min_connector_spacing_widths * w)
@@ -186,7 +188,7 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
                 continue  # a cable passing by the hub, not ending at it
             xy = tip - d_tip * np.array([math.cos(outward), math.sin(outward)])
             score = _ray_coverage(seg.mask, tip, heading, 3.0 * w)
-            if score < 0.5:
+            if score < cfg.min_connector_score:
                 continue  # no cable runs out from here: the bend of a cable near the hub
             found.append((hub, xy, heading, score, tip))
     return _merge_close(found, cfg.min_connector_spacing_widths * w)
