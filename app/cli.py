@@ -21,7 +21,7 @@ from app.errors import InputImageError, TraceError
 logger = logging.getLogger("trace")
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SAMPLE = REPO_ROOT / "samples" / "tier3_seed7.jpg"
+DEFAULT_SAMPLE = REPO_ROOT / "samples" / "tier3_seed12.jpg"
 
 
 def _parse_point(text: str) -> tuple[float, float]:
