@@ -31,36 +31,27 @@ class CableResult:
 def pair_traces(traces: Sequence[Trace]) -> list[CableResult]:
     """Resolved pairs once, then every other trace from its start (in connector order)."""
     by_start = {t.start_connector: i for i, t in enumerate(traces)}
+    pairs: list[tuple[int, ...]] = []
     used: set[int] = set()
-    cables: list[CableResult] = []
     for i, t in enumerate(traces):
-        if i in used:
-            continue
         j = by_start.get(t.end_connector) if t.end_connector is not None else None
-        back = traces[j] if j is not None else None
-        if back is not None and back.end_connector == t.start_connector and j != i:
-            used.update((i, j))
-            cables.append(
-                CableResult(
-                    id=len(cables),
-                    connectors=(t.start_connector, t.end_connector),
-                    resolved=True,
-                    path=t.path,
-                    stop=t.stop,
-                    traces=(i, j),
-                )
-            )
-    for i, t in enumerate(traces):
-        if i in used:
+        if i in used or j is None or j == i:
             continue
+        if traces[j].end_connector == t.start_connector:
+            pairs.append((i, j))
+            used.update((i, j))
+    singles = [(i,) for i in range(len(traces)) if i not in used]
+    cables = []
+    for k, group in enumerate(pairs + singles):
+        t = traces[group[0]]
         cables.append(
             CableResult(
-                id=len(cables),
+                id=k,
                 connectors=(t.start_connector, t.end_connector),
-                resolved=False,
+                resolved=len(group) == 2,
                 path=t.path,
                 stop=t.stop,
-                traces=(i,),
+                traces=group,
             )
         )
     return cables

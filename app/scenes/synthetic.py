@@ -700,6 +700,20 @@ class _Style:
 def _bridge(rng: np.random.Generator, pose0: Pose, pose1: Pose, style: _Style, box: Box):
     """Control points from pose0 to pose1 along a random turn-straight-turn path in ``box``,
     or None if none fits."""
+    return _turn_straight_turn(
+        rng,
+        pose0,
+        pose1,
+        style,
+        lambda d, bow: _dubins_points(d, bow, pose1[0]),
+        lambda pts: _inside(pts, box),
+    )
+
+
+def _turn_straight_turn(rng, pose0: Pose, pose1: Pose, style: _Style, points_of, fits):
+    """The first random turn-straight-turn path from pose0 to pose1 whose points
+    (``points_of(path, bow)``) ``fits``; None if none does. Tries the style's radii, then the
+    tightest, then a longer sweep."""
     lo, hi = style.radii
     attempts = (
         (rng.uniform(lo, hi), rng.uniform(lo, hi), style.max_sweep),
@@ -712,8 +726,8 @@ def _bridge(rng: np.random.Generator, pose0: Pose, pose1: Pose, style: _Style, b
             options.insert(0, options.pop(int(rng.integers(1, len(options)))))
         bow = rng.uniform(-0.12, 0.12)
         for d in options:
-            pts = _dubins_points(d, bow, pose1[0])
-            if _inside(pts, box):
+            pts = points_of(d, bow)
+            if fits(pts):
                 return pts
     return None
 
@@ -1213,22 +1227,15 @@ def _wild_bridge(
 ) -> np.ndarray | None:
     """Dense points from pose0 (left out) to pose1 along a random turn-straight-turn path in
     the area, or None if none fits."""
-    lo, hi = style.radii
-    attempts = (
-        (rng.uniform(lo, hi), rng.uniform(lo, hi), style.max_sweep),
-        (lo, lo, style.max_sweep),
-        (lo, lo, 1.7 * math.pi),
+    lo = style.radii[0]
+    return _turn_straight_turn(
+        rng,
+        pose0,
+        pose1,
+        style,
+        lambda d, bow: _dubins_dense(d, bow, pose1[0], step, lo),
+        area.holds,
     )
-    for r0, r1, sweep in attempts:
-        options = sorted(_dubins_options(pose0, pose1, r0, r1, sweep), key=lambda d: d.length)
-        if len(options) > 1 and rng.random() < style.detour:
-            options.insert(0, options.pop(int(rng.integers(1, len(options)))))
-        bow = rng.uniform(-0.12, 0.12)
-        for d in options:
-            pts = _dubins_dense(d, bow, pose1[0], step, lo)
-            if area.holds(pts):
-                return pts
-    return None
 
 
 def _block_curve(blk: _Block, step: float) -> np.ndarray:
