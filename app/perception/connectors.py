@@ -37,18 +37,13 @@ def _pixels_of(labels: np.ndarray, stats: np.ndarray, i: int) -> tuple[np.ndarra
     return xs + x, ys + y
 
 
-def _hub_mask(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
+def hub_label_image(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
     """Label image at working scale: 0 = no hub, i + 1 = hub i."""
     labels = np.zeros(seg.mask.shape, np.int32)
     for hub in hubs:
         poly = np.round(seg.to_work(hub.corners)).astype(np.int32)
         cv2.fillConvexPoly(labels, poly, hub.id + 1)
     return labels
-
-
-def hub_label_image(seg: CableMask, hubs: Sequence[Hub]) -> np.ndarray:
-    """Public form of the hub label image, for the tracer's stop test."""
-    return _hub_mask(seg, hubs)
 
 
 def _ray_coverage(mask: np.ndarray, start: np.ndarray, heading: float, length: float) -> float:
@@ -68,7 +63,7 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
         return []
     w = seg.width_work
     band_px = cfg.contact_band_widths * w
-    labels = _hub_mask(seg, hubs)
+    labels = hub_label_image(seg, hubs)
     outside = (labels == 0).astype(np.uint8)
     dist_out = cv2.distanceTransform(outside, cv2.DIST_L2, 3)
     near = (dist_out <= band_px) & (seg.mask > 0)
@@ -306,23 +301,6 @@ def _assign_exits(candidates, outward, w: float):
         if k < m and cost[i, k] < no_exit:
             result[i] = (exits[k], float(heading[i, k]))
     return result
-
-
-def _longest_run_heading(mask: np.ndarray, start: np.ndarray, away: float, w: float):
-    """The direction, within 90 degrees of ``away``, of the longest run of cable from
-    ``start``; None when no run reaches two cable widths."""
-    angles = away + np.radians(np.arange(-90.0, 90.1, 5.0))
-    r = np.arange(1.0, 4.0 * w, 1.0)
-    xs = np.rint(start[0] + np.outer(np.cos(angles), r)).astype(int)
-    ys = np.rint(start[1] + np.outer(np.sin(angles), r)).astype(int)
-    ok = (xs >= 0) & (ys >= 0) & (xs < mask.shape[1]) & (ys < mask.shape[0])
-    on = np.zeros(xs.shape, bool)
-    on[ok] = mask[ys[ok], xs[ok]] > 0
-    run = np.argmin(np.concatenate([on, np.zeros((len(angles), 1), bool)], axis=1), axis=1)
-    if run.max() < 2.0 * w:
-        return None
-    best = np.flatnonzero(run == run.max())
-    return float(angles[best[len(best) // 2]])
 
 
 def arrival_labels(seg: CableMask, connectors: Sequence[Connector], radius_widths: float):
