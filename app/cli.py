@@ -79,7 +79,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     ]
     for cab in result.cables:
         a, b = cab.connectors
-        end = f"connector {b}" if b is not None else cab.stop.value.replace("_", " ")
+        end = f"connector {b}" if b is not None else f"stopped ({cab.stop.value.replace('_', ' ')})"
         lines.append(
             f"  cable {cab.id}: connector {a} -> {end}{'  (resolved)' if cab.resolved else ''}"
         )
