@@ -2,9 +2,15 @@
 
 Three sources, in the order the pipeline tries them:
 
-* :func:`connectors_on_hubs`: a connector is where a cable enters a hub. Cable pixels within a
-  thin band around each hub (the plug and the first stretch of cable) form one blob per cable;
-  a blob that runs too far along the hub's border is a cable lying past the hub, not entering it.
+* :func:`connectors_on_hubs`: a connector is where a cable enters a hub.
+  - Cable pixels within a thin band around each hub (a plug, or the cable itself) form one blob
+    per cable. A blob that runs too far along the hub's border is a cable lying past the hub,
+    and one with little cable leading outwards is a cable touching the hub's side.
+  - A cable end that stops just short of a hub, pointing at it, with cable running out from it,
+    is plugged in too: its plug is not in the mask (a grey plug on a light table).
+  - Where a plug hides the cable's first widths, the cable may leave the plug anywhere. The
+    exits of all plugs of a hub are assigned at once, one cable per plug, by least total turn
+    from the hub's outward direction.
 * :func:`free_cable_ends`: without hubs, the tips of the cable mask's skeleton (ignoring the
   short spurs a skeleton grows at crossings) are where cables end.
 * :func:`connectors_from_points`: the user's own start points (``--starts``).
