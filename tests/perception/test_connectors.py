@@ -93,3 +93,17 @@ def test_odd_number_of_connectors_is_reported_and_marked(cfg):
     unpaired = [c.id for c in result.connectors if c.id not in result.paired_connectors]
     assert unpaired  # the loose cable's connector is marked, and its trace still reported
     assert any(cab.connectors[0] in unpaired for cab in result.cables)
+
+
+def test_connectors_are_exact_when_cables_curl_back_by_the_hub(cfg):
+    """Wild cables hook and curl right beside the hubs: a bend near a hub, or a cable touching
+    its side, must not become a connector, and each plug must keep its own cable."""
+    misses = []
+    for tier in (1, 2, 3, 4):
+        for seed in range(3):
+            s = tier_spec(tier, width=960, height=540, curve_style="wild")
+            scene = render_scene(s, seed=100 + seed)
+            gt = SceneGroundTruth.from_dict(scene.ground_truth)
+            if not connectors_match(gt, perceive(scene.image, cfg)):
+                misses.append((tier, seed))
+    assert len(misses) <= 1, misses

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import cv2
@@ -191,3 +192,56 @@ def test_the_tracer_alone_from_a_point(cfg):
     )
     trace = tracer.trace(starts[0])
     assert trace.stop is StopReason.CONNECTOR and trace.end_connector == 1
+
+
+@pytest.mark.parametrize("angle_deg", [20.0, 30.0, 45.0])
+def test_straight_cables_crossing_at_a_shallow_angle_are_traced_through(cfg, angle_deg):
+    x0, x1 = _ends()
+    x = np.linspace(x0, x1, 700)
+    slope = np.tan(np.radians(angle_deg / 2.0))
+    # Two straight cables crossing in the middle, flattened where they near the hubs.
+    paths = [
+        np.stack([x, np.clip(H / 2 + s * (x - (x0 + x1) / 2) * slope, H / 2 - 50, H / 2 + 50)], 1)
+        for s in (1.0, -1.0)
+    ]
+    for seed in range(2):
+        scene = _scene(paths, seed=seed)
+        result = perceive(scene.image, cfg)
+        gt = SceneGroundTruth.from_dict(scene.ground_truth)
+        assert score_scene(gt, [c.path for c in result.cables]).percent_correct > 97.0
+
+
+def test_cables_lying_side_by_side_are_each_kept_to_their_own_lane(cfg):
+    x0, x1 = _ends()
+    t = np.linspace(0.0, 1.0, 900)
+    ya = H / 2 - 20 + 60 * np.sin(np.pi * t) ** 2 * np.sin(2 * np.pi * t)
+    # B touches A (centres one width apart) over the middle 40%, without crossing it.
+    apart = 40.0 * np.clip((np.abs(t - 0.5) - 0.2) / 0.1, 0.0, 1.0)
+    paths = [
+        np.stack([x0 + (x1 - x0) * t, ya], 1),
+        np.stack([x0 + (x1 - x0) * t, ya + CW + apart], 1),
+    ]
+    scene = _scene(paths, seed=1)
+    result = perceive(scene.image, cfg)
+    gt = SceneGroundTruth.from_dict(scene.ground_truth)
+    assert score_scene(gt, [c.path for c in result.cables]).percent_correct > 97.0
+
+
+def test_a_trace_back_at_its_own_hub_is_not_a_pair_unless_configured(cfg):
+    hubs = hubs_for(W, H, CW)
+    edge = hubs[0][2]
+    cy = H / 2
+    # One cable leaves the left hub, swings out over the table and comes back to the same hub.
+    t = np.linspace(0.0, 1.0, 700)
+    x = edge + 520.0 * np.sin(np.pi * t)
+    y = cy - 25.0 + 50.0 * t + 120.0 * np.sin(2 * np.pi * t)
+    scene = render_paths([np.stack([x, y], 1)], spec(W, H, CW), seed=0, hubs=hubs)
+    strict = perceive(scene.image, cfg)
+    assert len(strict.connectors) == 2
+    assert not any(c.resolved for c in strict.cables)
+    assert all(t.stop is StopReason.HUB for t in strict.traces)
+    lenient_cfg = dataclasses.replace(
+        cfg, tracer=dataclasses.replace(cfg.tracer, same_hub_pairs=True)
+    )
+    lenient = perceive(scene.image, lenient_cfg)
+    assert [c.resolved for c in lenient.cables] == [True]
