@@ -66,6 +66,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
 
     resolved = sum(c.resolved for c in result.cables)
+    kinds = [d.kind.value for d in result.divergence_points]
     paired = len(result.paired_connectors)
     seen = (
         f"cable width {result.cable_width_px:.1f} px, {result.polarity.value.replace('_', ' ')}"
@@ -86,8 +87,14 @@ def cmd_trace(args: argparse.Namespace) -> int:
     t = result.timing_s
     lines.append(
         f"time {t['total']:.3f} s (segmentation {t['segmentation']:.3f}, connectors "
-        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}), {t['per_cable']:.3f} s per cable"
+        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}, divergence {t['divergence']:.3f}), "
+        f"{t['per_cable']:.3f} s per cable"
     )
+    if kinds:
+        lines.append(
+            f"divergence points {len(kinds)} ({kinds.count('tangential')} tangential, "
+            f"{kinds.count('cluster')} cluster)"
+        )
     for warning in result.warnings:
         lines.append(f"warning: {warning}")
     lines.append(f"wrote {out / 'traces.json'} and {out / 'overlay.png'}")

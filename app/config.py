@@ -128,12 +128,28 @@ class TracerConfig:
 
 
 @dataclass(frozen=True)
+class DivergenceConfig:
+    """Divergence analysis and its classification (app/perception/divergence.py)."""
+
+    overlap_widths: float = _bounded(0.3, 5.0, "two traces closer than this overlap")
+    min_overlap_widths: float = _bounded(
+        0.0, 50.0, "an overlap shorter than this is a crossing, not a shared stretch"
+    )
+    merge_widths: float = _bounded(0.0, 50.0, "divergence points closer than this are one")
+    density_radius_widths: float = _bounded(
+        1.0, 100.0, "rho(d) counts the cables within this radius of d (r)"
+    )
+    cluster_min_cables: int = _bounded(2, 50, "rho(d) at least this is a cluster (tau_c)")
+
+
+@dataclass(frozen=True)
 class PerceptionConfig:
     """All perception settings; load with :func:`load_perception_config`."""
 
     segmentation: SegmentationConfig
     hubs: HubConfig
     tracer: TracerConfig
+    divergence: DivergenceConfig
 
 
 def _build(cls: type, data: Any, where: str) -> Any:

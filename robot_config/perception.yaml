@@ -80,3 +80,15 @@ tracer:
   max_length_factor: 1.5
   # times a trace may pass one place at one heading [1..20]
   max_revisits: 2
+
+divergence:
+  # two traces closer than this overlap [0.3..5]
+  overlap_widths: 0.7
+  # an overlap shorter than this is a crossing, not a shared stretch [0..50]
+  min_overlap_widths: 3.0
+  # divergence points closer than this are one [0..50]
+  merge_widths: 3.0
+  # rho(d) counts the cables within this radius of d (r) [1..100]
+  density_radius_widths: 8.0
+  # rho(d) at least this is a cluster (tau_c) [2..50]
+  cluster_min_cables: 3

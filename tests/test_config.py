@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -27,11 +28,9 @@ from app.config import (
 )
 from app.errors import ConfigError, TraceError
 
-SECTIONS: dict[str, type] = {
-    "segmentation": SegmentationConfig,
-    "hubs": HubConfig,
-    "tracer": TracerConfig,
-}
+# Every section of the config, read from the dataclass itself so that new ones are covered.
+SECTIONS: dict[str, type] = typing.get_type_hints(PerceptionConfig)
+assert {SegmentationConfig, HubConfig, TracerConfig} <= set(SECTIONS.values())
 
 
 def all_fields() -> list[tuple[str, dataclasses.Field]]:

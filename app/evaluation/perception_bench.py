@@ -23,6 +23,7 @@ import numpy as np
 
 from app.config import PerceptionConfig, load_perception_config
 from app.errors import TraceError
+from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
@@ -30,7 +31,7 @@ from app.perception.pipeline import PerceptionResult, perceive
 
 logger = logging.getLogger(__name__)
 
-STAGES = ("segmentation", "connectors", "tracing", "total")
+STAGES = ("segmentation", "connectors", "tracing", "divergence", "total")
 
 
 @dataclass
@@ -44,6 +45,9 @@ class RowStats:
     cables: int = 0
     hallucinated: int = 0
     crossings: list[int] = field(default_factory=list)
+    departures: int = 0
+    caught: int = 0
+    false_points: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
 
     def add(self, gt: SceneGroundTruth, result: PerceptionResult) -> float:
@@ -54,6 +58,10 @@ class RowStats:
         self.hallucinated += score.hallucinated
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
+        div = score_divergence(gt, result)
+        self.departures += div.departures
+        self.caught += div.caught
+        self.false_points += div.false_points
         for stage in STAGES:
             per = result.timing_s[stage] / max(1, len(gt.cables))
             self.stage_s_per_cable.setdefault(stage, []).append(per)
@@ -87,9 +95,10 @@ def _progress(done: int, total: int, label: str) -> None:
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
-        "hallucinated | crossings | seg s/cable | conn s/cable | trace s/cable | total s/cable |"
+        "hallucinated | crossings | departures caught | false points/scene | seg s/cable | "
+        "conn s/cable | trace s/cable | diverg s/cable | total s/cable |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -97,8 +106,9 @@ def _format_table(rows: list[RowStats]) -> str:
             f"| {r.name} | {len(r.percents)} | {p.mean():.1f} ± {p.std():.1f} | "
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
             f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
+            f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
-            f"{t.get('tracing', 0):.3f} | {t.get('total', 0):.3f} |"
+            f"{t.get('tracing', 0):.3f} | {t.get('divergence', 0):.3f} | {t.get('total', 0):.3f} |"
         )
     return "\n".join(lines)
 

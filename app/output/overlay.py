@@ -1,5 +1,7 @@
 """The overlay picture: the image with each cable in its own colour, hubs outlined, connectors
-numbered, and a marker where each trace stopped (a ring at a connector, a cross elsewhere)."""
+numbered, a marker where each trace stopped (a ring at a connector, a cross elsewhere), and
+the divergence points (an orange diamond for a tangential crossing, a magenta ring for a
+cluster)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import colorsys
 import cv2
 import numpy as np
 
+from app.perception.divergence import DivergenceKind
 from app.perception.pipeline import PerceptionResult
 from app.perception.types import StopReason
 
@@ -61,6 +64,21 @@ def draw_overlay(rgb: np.ndarray, result: PerceptionResult) -> np.ndarray:
                 (end[0] - r, end[1] + r),
                 (end[0] + r, end[1] - r),
                 (255, 60, 60),
+                max(2, int(2 * unit)),
+                cv2.LINE_AA,
+            )
+    for d in result.divergence_points:
+        xy = tuple(int(v) for v in np.round(d.xy))
+        r = int(9 * unit)
+        if d.kind is DivergenceKind.CLUSTER:
+            cv2.circle(out, xy, r, (255, 0, 255), max(2, int(2 * unit)), cv2.LINE_AA)
+        else:
+            diamond = np.array([[0, -r], [r, 0], [0, r], [-r, 0]]) + np.array(xy)
+            cv2.polylines(
+                out,
+                [diamond.astype(np.int32)],
+                True,
+                (255, 140, 0),
                 max(2, int(2 * unit)),
                 cv2.LINE_AA,
             )

@@ -54,7 +54,15 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
             }
             for cab in result.cables
         ],
-        "divergence_points": [],
+        "divergence_points": [
+            {
+                "xy": [_r(d.xy[0]), _r(d.xy[1])],
+                "kind": d.kind.value,
+                "density": d.density,
+                "traces": list(d.traces),
+            }
+            for d in result.divergence_points
+        ],
         "objects": [],
         "timing_s": {
             "total": _r(result.timing_s["total"], 4),

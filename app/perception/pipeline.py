@@ -21,6 +21,7 @@ from app.perception.connectors import (
     free_cable_ends,
     hub_label_image,
 )
+from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
 from app.perception.pairing import CableResult, pair_traces
 from app.perception.segmentation import CableMask, segment_cables
@@ -42,6 +43,7 @@ class PerceptionResult:
     connectors: tuple[Connector, ...]
     traces: tuple[Trace, ...]  # one per connector, in connector order
     cables: tuple[CableResult, ...]
+    divergence_points: tuple[DivergencePoint, ...]
     timing_s: dict[str, float]
     warnings: tuple[str, ...]
     segmentation: CableMask
@@ -105,7 +107,10 @@ def perceive(
     cables = pair_traces(traces)
     t3 = time.perf_counter()
     timing["tracing"] = t3 - t2
-    timing["total"] = t3 - t0
+    divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
+    t4 = time.perf_counter()
+    timing["divergence"] = t4 - t3
+    timing["total"] = t4 - t0
     if len(connectors) % 2 == 1 and not starts:
         warnings.append(f"odd number of connectors ({len(connectors)}): one cannot be paired")
     h, w = rgb.shape[:2]
@@ -118,6 +123,7 @@ def perceive(
         connectors=tuple(connectors),
         traces=tuple(traces),
         cables=tuple(cables),
+        divergence_points=tuple(divergence),
         timing_s=timing,
         warnings=tuple(warnings),
         segmentation=seg,
