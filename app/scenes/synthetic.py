@@ -650,8 +650,18 @@ def _dubins_options(
 def _dubins_points(d: _Dubins, bow: float, end: np.ndarray) -> np.ndarray:
     """Control points along a turn-straight-turn path (about every 0.7 rad on the arcs), the
     straight bowed sideways by ``bow`` x its length; without the start, ending on ``end``."""
+    r = min(d.r0, d.r1)
+    n_straight = max(1, math.ceil(d.straight / (2.5 * r)), 3 if d.straight > 4 * r else 1)
+    return _sample_dubins(
+        d, bow * d.straight, end, math.ceil(d.a0 / 0.7), n_straight, math.ceil(d.a1 / 0.7)
+    )
+
+
+def _sample_dubins(d: _Dubins, bow_px: float, end: np.ndarray, n0: int, nl: int, n1: int):
+    """``n0`` points on the first arc, ``nl`` on the straight (bowed sideways by ``bow_px``,
+    smoothly: zero at both ends), ``n1`` on the last arc; without the start, ending on
+    ``end``."""
     parts = []
-    n0 = math.ceil(d.a0 / 0.7)
     if n0:
         th = d.h0 + d.s0 * d.a0 * np.arange(1, n0 + 1) / n0
         parts.append(
@@ -660,13 +670,10 @@ def _dubins_points(d: _Dubins, bow: float, end: np.ndarray) -> np.ndarray:
             )
         )
     if d.straight > 1e-6:
-        r = min(d.r0, d.r1)
-        nl = max(1, math.ceil(d.straight / (2.5 * r)), 3 if d.straight > 4 * r else 1)
         t = np.arange(1, nl + 1)[:, None] / nl
         q0, q1 = np.array(d.q0), np.array(d.q1)
         side = np.array([-math.sin(d.phi), math.cos(d.phi)])
-        parts.append(q0 + t * (q1 - q0) + bow * d.straight * np.sin(np.pi * t) ** 2 * side)
-    n1 = math.ceil(d.a1 / 0.7)
+        parts.append(q0 + t * (q1 - q0) + bow_px * np.sin(np.pi * t) ** 2 * side)
     if n1:
         th = d.phi + d.s1 * d.a1 * np.arange(1, n1 + 1) / n1
         parts.append(
@@ -1192,34 +1199,15 @@ def _dubins_dense(d: _Dubins, bow: float, end: np.ndarray, step: float, r_min: f
     """Points about every ``step`` along a turn-straight-turn path, without the start, ending
     on ``end``; the straight is bowed sideways by up to ``bow`` x its length, smoothly (its
     ends keep their heading) and no tighter than ``r_min``."""
-    parts = []
-    n0 = math.ceil(d.r0 * d.a0 / step)
-    if n0:
-        th = d.h0 + d.s0 * d.a0 * np.arange(1, n0 + 1) / n0
-        parts.append(
-            np.column_stack(
-                [d.c0[0] + d.s0 * d.r0 * np.sin(th), d.c0[1] - d.s0 * d.r0 * np.cos(th)]
-            )
-        )
-    if d.straight > 1e-6:
-        n = math.ceil(d.straight / step)
-        t = np.arange(1, n + 1)[:, None] / n
-        limit = d.straight / (2 * math.pi**2 * r_min)
-        b = float(np.clip(bow, -limit, limit)) * d.straight
-        q0, q1 = np.array(d.q0), np.array(d.q1)
-        side = np.array([-math.sin(d.phi), math.cos(d.phi)])
-        parts.append(q0 + t * (q1 - q0) + b * np.sin(np.pi * t) ** 2 * side)
-    n1 = math.ceil(d.r1 * d.a1 / step)
-    if n1:
-        th = d.phi + d.s1 * d.a1 * np.arange(1, n1 + 1) / n1
-        parts.append(
-            np.column_stack(
-                [d.c1[0] + d.s1 * d.r1 * np.sin(th), d.c1[1] - d.s1 * d.r1 * np.cos(th)]
-            )
-        )
-    pts = np.vstack(parts) if parts else end[None, :].copy()
-    pts[-1] = end
-    return pts
+    limit = d.straight / (2 * math.pi**2 * r_min) if d.straight > 1e-6 else 0.0
+    return _sample_dubins(
+        d,
+        float(np.clip(bow, -limit, limit)) * d.straight,
+        end,
+        math.ceil(d.r0 * d.a0 / step),
+        math.ceil(d.straight / step),
+        math.ceil(d.r1 * d.a1 / step),
+    )
 
 
 def _wild_bridge(
