@@ -102,8 +102,9 @@ class CableTracer:
     # -- sampling -------------------------------------------------------------------------
     def _flat_index(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Indices into the padded, flattened mask of (rounded) working coordinates."""
-        p = self._pad
-        return (np.rint(ys).astype(np.intp) + p) * self._stride + (np.rint(xs).astype(np.intp) + p)
+        # Every coordinate plus the padding is positive: truncating x + 0.5 rounds it.
+        p = self._pad + 0.5
+        return (ys + p).astype(np.intp) * self._stride + (xs + p).astype(np.intp)
 
     def _on_mask(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Mask lookup at (rounded) working coordinates; the padded border reads as no cable.
