@@ -818,17 +818,28 @@ class _Candidate:
     """Wild cables: how many tight shapes (hairpins, teardrops, S-bends, curls) it has."""
 
 
-def _random_style(rng: np.random.Generator, layout: _Layout, width: float) -> _Style:
+def _random_style(
+    rng: np.random.Generator, layout: _Layout, width: float, wild: bool = False
+) -> _Style:
+    """How a candidate cable wanders; ``wild`` allows turns down to WILD_TURN_RADIUS_WIDTHS."""
     x0, y0, x1, y1 = layout.region
     height = (y1 - y0) * rng.uniform(0.6, 1.0)
     top = y0 + rng.uniform(0.0, y1 - y0 - height)
-    r_min = MIN_TURN_RADIUS_WIDTHS * width
+    r_min = (WILD_TURN_RADIUS_WIDTHS if wild else MIN_TURN_RADIUS_WIDTHS) * width
+    band = (top, top + height)
+    wander = rng.uniform(0.08, 0.3) * (x1 - x0)
+    heading_sd = rng.uniform(0.4, 1.8)
+    leg_scale = rng.uniform(0.8, 1.8)
+    if wild:
+        r_max = rng.uniform(5.0, 14.0) * width
+    else:
+        r_max = max(1.01 * r_min, rng.uniform(6.0, 16.0) * width)
     return _Style(
-        band=(top, top + height),
-        wander=rng.uniform(0.08, 0.3) * (x1 - x0),
-        heading_sd=rng.uniform(0.4, 1.8),
-        leg_scale=rng.uniform(0.8, 1.8),
-        radii=(r_min, max(1.01 * r_min, rng.uniform(6.0, 16.0) * width)),
+        band=band,
+        wander=wander,
+        heading_sd=heading_sd,
+        leg_scale=leg_scale,
+        radii=(r_min, r_max),
         detour=rng.uniform(0.0, 0.4),
         max_sweep=rng.uniform(0.9, 1.35) * math.pi,
     )
@@ -1280,23 +1291,6 @@ def _wild_chain(
     return seq, dropped
 
 
-def _wild_style(rng: np.random.Generator, layout: _Layout, width: float) -> _Style:
-    """Like ``_random_style``, with turns down to 3 widths of radius."""
-    x0, y0, x1, y1 = layout.region
-    height = (y1 - y0) * rng.uniform(0.6, 1.0)
-    top = y0 + rng.uniform(0.0, y1 - y0 - height)
-    r_min = WILD_TURN_RADIUS_WIDTHS * width
-    return _Style(
-        band=(top, top + height),
-        wander=rng.uniform(0.08, 0.3) * (x1 - x0),
-        heading_sd=rng.uniform(0.4, 1.8),
-        leg_scale=rng.uniform(0.8, 1.8),
-        radii=(r_min, rng.uniform(5.0, 14.0) * width),
-        detour=rng.uniform(0.0, 0.4),
-        max_sweep=rng.uniform(0.9, 1.35) * math.pi,
-    )
-
-
 def _curl_sense(layout: _Layout, cable: int, side: int, w: float) -> float:
     """Which way (+1: towards +y) a curl at the cable's end on ``side`` should go: away from
     a neighbouring connector on one side only, else either way."""
@@ -1417,7 +1411,7 @@ def _wild_candidate(
     area = _wild_area(layout, w)
     ends = _wild_ends(rng, layout, cable, area, w, ds)
     start, end = ends.start, ends.end
-    style = _wild_style(rng, layout, w)
+    style = _random_style(rng, layout, w, wild=True)
     lo_len, hi_len = length_range
     target = rng.uniform(lo_len, hi_len)
     span = end[0][0] - start[0][0]

@@ -28,6 +28,12 @@ def _scene(paths, seed=0, hubs=True, **look):
     )
 
 
+def _score(scene, result):
+    """The §3 score of a result against the scene it was traced from."""
+    gt = SceneGroundTruth.from_dict(scene.ground_truth)
+    return score_scene(gt, [c.path for c in result.cables])
+
+
 def _ends():
     hubs = hubs_for(W, H, CW)
     return hubs[0][2], hubs[1][0]
@@ -40,9 +46,7 @@ def test_two_cables_with_only_steep_crossings_are_traced_completely(cfg):
     for seed in range(3):
         scene = _scene(paths, seed=seed)
         result = perceive(scene.image, cfg)
-        score = score_scene(
-            SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
-        )
+        score = _score(scene, result)
         assert score.percent_correct > 98.0, seed
         assert score.pairs_correct == 2
         assert all(c.resolved for c in result.cables) and len(result.cables) == 2
@@ -63,10 +67,7 @@ def test_steep_crossings_survive_noise_blur_light_and_polarity(cfg, look):
     paths = [wave(x0, x1, H / 2 - 12, 120, 1.5), wave(x0, x1, H / 2 + 12, 120, 1.5, np.pi)]
     scene = _scene(paths, seed=4, **look)
     result = perceive(scene.image, cfg)
-    score = score_scene(
-        SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
-    )
-    assert score.percent_correct > 95.0
+    assert _score(scene, result).percent_correct > 95.0
 
 
 def test_a_tangential_overlap_is_traced_at_least_up_to_it_from_both_ends(cfg):
@@ -104,10 +105,7 @@ def test_a_loop_and_a_self_crossing_are_followed(cfg):
     cable = np.stack([x, y], axis=1)
     scene = _scene([cable], seed=1)
     result = perceive(scene.image, cfg)
-    score = score_scene(
-        SceneGroundTruth.from_dict(scene.ground_truth), [c.path for c in result.cables]
-    )
-    assert score.percent_correct > 95.0
+    assert _score(scene, result).percent_correct > 95.0
 
 
 def test_a_short_gap_is_bridged_along_the_heading(cfg):
@@ -119,9 +117,7 @@ def test_a_short_gap_is_bridged_along_the_heading(cfg):
     mid = cable[len(cable) // 2]
     table = image[20, W // 2].tolist()
     cv2.circle(image, (int(mid[0]), int(mid[1])), int(CW), table, -1)
-    result = perceive(image, cfg)
-    gt = SceneGroundTruth.from_dict(scene.ground_truth)
-    assert score_scene(gt, [c.path for c in result.cables]).percent_correct > 95.0
+    assert _score(scene, perceive(image, cfg)).percent_correct > 95.0
 
 
 def test_every_trace_ends_even_on_a_closed_ring(cfg):
@@ -206,9 +202,7 @@ def test_straight_cables_crossing_at_a_shallow_angle_are_traced_through(cfg, ang
     ]
     for seed in range(2):
         scene = _scene(paths, seed=seed)
-        result = perceive(scene.image, cfg)
-        gt = SceneGroundTruth.from_dict(scene.ground_truth)
-        assert score_scene(gt, [c.path for c in result.cables]).percent_correct > 97.0
+        assert _score(scene, perceive(scene.image, cfg)).percent_correct > 97.0
 
 
 def test_cables_lying_side_by_side_are_each_kept_to_their_own_lane(cfg):
@@ -222,9 +216,7 @@ def test_cables_lying_side_by_side_are_each_kept_to_their_own_lane(cfg):
         np.stack([x0 + (x1 - x0) * t, ya + CW + apart], 1),
     ]
     scene = _scene(paths, seed=1)
-    result = perceive(scene.image, cfg)
-    gt = SceneGroundTruth.from_dict(scene.ground_truth)
-    assert score_scene(gt, [c.path for c in result.cables]).percent_correct > 97.0
+    assert _score(scene, perceive(scene.image, cfg)).percent_correct > 97.0
 
 
 def test_a_trace_back_at_its_own_hub_is_not_a_pair_unless_configured(cfg):
