@@ -104,7 +104,7 @@ def perceive(
         traces = [tracer.trace(c) for c in connectors]
     elif connectors:
         warnings.append("no cable found in the image")
-    cables = pair_traces(traces)
+    cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
     t3 = time.perf_counter()
     timing["tracing"] = t3 - t2
     divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
