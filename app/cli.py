@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from app.errors import InputImageError, TraceError
 
@@ -45,8 +46,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
     """Trace every cable in one image; write traces.json and overlay.png."""
     from app.config import load_perception_config
     from app.image_io import load_image
+    from app.output.debug_images import distance_picture, ridge_picture
     from app.output.overlay import draw_overlay
     from app.output.traces_json import write_traces
+    from app.perception.cable_distance import NoPlan, cable_distance
     from app.perception.pipeline import perceive
 
     cfg = load_perception_config(args.config)
@@ -59,11 +62,17 @@ def cmd_trace(args: argparse.Namespace) -> int:
     result = perceive(rgb, cfg, starts=args.starts)
     out = _out_dir(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")
-    overlay = draw_overlay(rgb, result)
+    wants_ridges = args.ridges or args.debug is not None
+    cdt = result.cdt or cable_distance(result.segmentation, (w, h))
+    ridges = ridge_picture(cdt, cfg.plans) if wants_ridges else None
+    overlay = draw_overlay(rgb, result, ridges if args.ridges else None)
     cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
     if args.debug is not None:
         dbg = _out_dir(args.debug or None, out / "debug")
         cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
+        cdt_rgb = distance_picture(cdt, result.cable_width_px)
+        cv2.imwrite(str(dbg / "cdt.png"), cv2.cvtColor(cdt_rgb, cv2.COLOR_RGB2BGR))
+        cv2.imwrite(str(dbg / "ridges.png"), ridges.astype(np.uint8) * 255)
 
     resolved = sum(c.resolved for c in result.cables)
     kinds = [d.kind.value for d in result.divergence_points]
@@ -87,13 +96,14 @@ def cmd_trace(args: argparse.Namespace) -> int:
     t = result.timing_s
     lines.append(
         f"time {t['total']:.3f} s (segmentation {t['segmentation']:.3f}, connectors "
-        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}, divergence {t['divergence']:.3f}), "
+        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}, analysis {t['analysis']:.3f}), "
         f"{t['per_cable']:.3f} s per cable"
     )
     if kinds:
+        planned = [p for p in result.plans if not isinstance(p, NoPlan)]
         lines.append(
             f"divergence points {len(kinds)} ({kinds.count('tangential')} tangential, "
-            f"{kinds.count('cluster')} cluster)"
+            f"{kinds.count('cluster')} cluster), {len(planned)} with a motion plan"
         )
     for warning in result.warnings:
         lines.append(f"warning: {warning}")
@@ -212,7 +222,11 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         const="",
         metavar="DIR",
-        help="also write intermediate images (default: OUT/debug)",
+        help="also write intermediate images: the cable mask, the Cable Distance Transform and "
+        "its ridges (default: OUT/debug)",
+    )
+    p.add_argument(
+        "--ridges", action="store_true", help="draw the ridges of the Cable Distance Transform"
     )
     p.set_defaults(func=cmd_trace)
 

@@ -143,6 +143,50 @@ class DivergenceConfig:
 
 
 @dataclass(frozen=True)
+class PlanConfig:
+    """Motion plans in pixels: the Cable Distance Transform, its ridges, Divergence Push and
+    Cluster Dilation (app/perception/cable_distance.py, push_plan.py, dilation_plan.py)."""
+
+    gripper_clearance_widths: float = _bounded(
+        0.2,
+        10.0,
+        "d_safe: the gripper's width, kept clear of every cable except at the divergence point "
+        "(about 12 px at 1080p, where the 4 mm cables measure about 12 px); the cell calibration "
+        "sets it",
+    )
+    ridge_sigma_min_widths: float = _bounded(
+        0.2, 5.0, "smallest Gaussian scale of the ridge (Frangi) filter on the distance map"
+    )
+    ridge_sigma_max_widths: float = _bounded(
+        0.2, 10.0, "largest Gaussian scale of the ridge (Frangi) filter on the distance map"
+    )
+    ridge_sigma_count: int = _bounded(
+        1, 10, "ridge filter scales, evenly spaced from min to max (one: the min alone)"
+    )
+    ridge_threshold: float = _bounded(
+        0.0, 1.0, "a ridge has vesselness above this share of the window's maximum (tau_r)"
+    )
+    push_search_radius_widths: float = _bounded(
+        2.0, 200.0, "the push starts within this distance of the divergence point"
+    )
+    dilation_open_widths: float = _bounded(
+        0.2, 20.0, "open space is farther than this from any cable (tau_o; at least d_safe)"
+    )
+    dilation_min_area_widths2: float = _bounded(
+        0.0, 10000.0, "an open region smaller than this leaves no room for the gripper (alpha_min)"
+    )
+    dilation_max_area_widths2: float = _bounded(
+        0.0, 100000.0, "an open region larger than this is bare table, not a gap (alpha_max)"
+    )
+    dilation_window_widths: float = _bounded(
+        1.0, 200.0, "open regions are measured within this distance of the cluster point"
+    )
+    dilation_search_radius_widths: float = _bounded(
+        1.0, 100.0, "the gripper goes down within this distance of the cluster point"
+    )
+
+
+@dataclass(frozen=True)
 class PerceptionConfig:
     """All perception settings; load with :func:`load_perception_config`."""
 
@@ -150,6 +194,7 @@ class PerceptionConfig:
     hubs: HubConfig
     tracer: TracerConfig
     divergence: DivergenceConfig
+    plans: PlanConfig
 
 
 def _build(cls: type, data: Any, where: str) -> Any:

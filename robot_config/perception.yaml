@@ -92,3 +92,29 @@ divergence:
   density_radius_widths: 8.0
   # rho(d) at least this is a cluster (tau_c) [2..50]
   cluster_min_cables: 3
+
+plans:
+  # d_safe: the gripper's width, kept clear of every cable except at the divergence point
+  # (about 12 px at 1080p, where the 4 mm cables measure about 12 px); the cell calibration
+  # sets it [0.2..10]
+  gripper_clearance_widths: 1.0
+  # smallest Gaussian scale of the ridge (Frangi) filter on the distance map [0.2..5]
+  ridge_sigma_min_widths: 1.0
+  # largest Gaussian scale of the ridge (Frangi) filter on the distance map [0.2..10]
+  ridge_sigma_max_widths: 1.0
+  # ridge filter scales, evenly spaced from min to max (one: the min alone) [1..10]
+  ridge_sigma_count: 1
+  # a ridge has vesselness above this share of the window's maximum (tau_r) [0..1]
+  ridge_threshold: 0.3
+  # the push starts within this distance of the divergence point [2..200]
+  push_search_radius_widths: 30.0
+  # open space is farther than this from any cable (tau_o; at least d_safe) [0.2..20]
+  dilation_open_widths: 1.6
+  # an open region smaller than this leaves no room for the gripper (alpha_min) [0..10000]
+  dilation_min_area_widths2: 1.0
+  # an open region larger than this is bare table, not a gap (alpha_max) [0..100000]
+  dilation_max_area_widths2: 200.0
+  # open regions are measured within this distance of the cluster point [1..200]
+  dilation_window_widths: 16.0
+  # the gripper goes down within this distance of the cluster point [1..100]
+  dilation_search_radius_widths: 8.0

@@ -561,6 +561,37 @@ def test_debug_dir_writes_a_binary_mask(
     assert (mask == 255).any(), "the cable mask of a scene with cables is empty"
 
 
+def test_debug_writes_the_distance_transform_and_ridges_at_the_image_size(
+    inputs: Inputs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    dbg = tmp_path / "dbg"
+    code, _, err = trace_in_process(capsys, inputs.scene, tmp_path / "out", "--debug", str(dbg))
+    assert code == 0, err
+    h, w = cv2.imread(str(inputs.scene)).shape[:2]
+    cdt = cv2.imread(str(dbg / "cdt.png"))
+    ridges = cv2.imread(str(dbg / "ridges.png"), cv2.IMREAD_GRAYSCALE)
+    mask = cv2.imread(str(dbg / "mask.png"), cv2.IMREAD_GRAYSCALE)
+    assert cdt is not None and cdt.shape[:2] == (h, w)
+    assert ridges is not None and ridges.shape == (h, w)
+    assert set(np.unique(ridges).tolist()) <= {0, 255} and (ridges == 255).any()
+    # Ridges run between cables, never along them.
+    on_cable = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST) == 255
+    assert (on_cable & (ridges == 255)).sum() < 0.02 * (ridges == 255).sum()
+
+
+def test_ridges_flag_draws_the_ridges_on_the_overlay(
+    inputs: Inputs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, _, err = trace_in_process(capsys, inputs.scene, tmp_path / "plain")
+    assert code == 0, err
+    code, _, err = trace_in_process(capsys, inputs.scene, tmp_path / "ridges", "--ridges")
+    assert code == 0, err
+    plain = cv2.imread(str(tmp_path / "plain" / "overlay.png")).astype(int)
+    ridged = cv2.imread(str(tmp_path / "ridges" / "overlay.png")).astype(int)
+    changed = np.abs(plain - ridged).sum(axis=2) > 0
+    assert changed.mean() > 0.01
+
+
 def test_help_lists_the_subcommands(capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as info:
         main(["--help"])

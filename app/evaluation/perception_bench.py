@@ -4,10 +4,12 @@
 project's own test-scene generator (app/scenes/synthetic.py), traces each with the full
 perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
 table: percent correct (mean and standard deviation), scenes with every connector found (no
-missing, no invented one), cables fully correct, hallucinated paths, and time per cable by
-stage. ``curve_style`` picks the generator's smooth or wild cables (tight hairpins and
-teardrops). Optional ``samples_dir`` adds a row for a folder of foreign scenes (image + JSON
-pairs).
+missing, no invented one), cables fully correct, hallucinated paths, how well the divergence
+points mark where traces go wrong (app/evaluation/divergence_score.py), how many of them got a
+motion plan, and time per cable by stage, with the share the analysis (pairing, divergence
+points, plans) adds to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the
+generator's smooth or wild cables (tight hairpins and teardrops). Optional ``samples_dir``
+adds a row for a folder of foreign scenes (image + JSON pairs).
 """
 
 from __future__ import annotations
@@ -27,11 +29,14 @@ from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
+from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
 
 logger = logging.getLogger(__name__)
 
-STAGES = ("segmentation", "connectors", "tracing", "divergence", "total")
+STAGES = ("segmentation", "connectors", "tracing", "analysis", "total")
+# Part 1 of perception (issue 2): what the analysis (pairing, divergence points, plans) adds to.
+PART_ONE = ("segmentation", "connectors", "tracing")
 
 
 @dataclass
@@ -48,6 +53,8 @@ class RowStats:
     departures: int = 0
     caught: int = 0
     false_points: int = 0
+    points: int = 0
+    plans_made: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
 
     def add(self, gt: SceneGroundTruth, result: PerceptionResult) -> float:
@@ -62,6 +69,8 @@ class RowStats:
         self.departures += div.departures
         self.caught += div.caught
         self.false_points += div.false_points
+        self.points += len(result.divergence_points)
+        self.plans_made += sum(not isinstance(p, NoPlan) for p in result.plans)
         for stage in STAGES:
             per = result.timing_s[stage] / max(1, len(gt.cables))
             self.stage_s_per_cable.setdefault(stage, []).append(per)
@@ -95,20 +104,24 @@ def _progress(done: int, total: int, label: str) -> None:
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
-        "hallucinated | crossings | departures caught | false points/scene | seg s/cable | "
-        "conn s/cable | trace s/cable | diverg s/cable | total s/cable |"
+        "hallucinated | crossings | departures caught | false points/scene | plans made | "
+        "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
+        "analysis / part 1 |"
     )
-    lines = [head, "|" + "---|" * 14]
+    lines = [head, "|" + "---|" * 16]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
+        part_one = sum(t.get(k, 0.0) for k in PART_ONE)
         lines.append(
             f"| {r.name} | {len(r.percents)} | {p.mean():.1f} ± {p.std():.1f} | "
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
             f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
+            f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
-            f"{t.get('tracing', 0):.3f} | {t.get('divergence', 0):.3f} | {t.get('total', 0):.3f} |"
+            f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "
+            f"{100 * t.get('analysis', 0) / max(part_one, 1e-9):.0f}% |"
         )
     return "\n".join(lines)
 

@@ -1,7 +1,9 @@
 """The overlay picture: the image with each cable in its own colour, hubs outlined, connectors
-numbered, a marker where each trace stopped (a ring at a connector, a cross elsewhere), and
-the divergence points (an orange diamond for a tangential crossing, a magenta ring for a
-cluster)."""
+numbered, a marker where each trace stopped (a ring at a connector, a cross elsewhere), the
+divergence points (an orange diamond for a tangential crossing, a magenta ring for a cluster)
+and their plans: a Divergence Push as a cyan arrow along its path from the start dot, a Cluster
+Dilation as a cyan cross at p* with a ring of its clearance, and optionally the ridges of the
+Cable Distance Transform in green."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import cv2
 import numpy as np
 
 from app.perception.divergence import DivergenceKind
+from app.perception.motion_plans import DilationPlan, PushPlan
 from app.perception.pipeline import PerceptionResult
 from app.perception.types import StopReason
 
@@ -24,11 +27,54 @@ def palette(n: int) -> list[tuple[int, int, int]]:
     ]
 
 
-def draw_overlay(rgb: np.ndarray, result: PerceptionResult) -> np.ndarray:
-    """Return an RGB uint8 overlay of ``result`` on ``rgb`` (the input is not modified)."""
+PLAN_COLOUR = (0, 230, 255)
+RIDGE_COLOUR = (60, 255, 120)
+
+
+def _draw_plans(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
+    line = max(2, int(round(2 * unit)))
+    for plan in result.plans:
+        if isinstance(plan, PushPlan):
+            pts = np.round(plan.path).astype(np.int32)
+            if len(pts) >= 2:
+                cv2.polylines(out, [pts.reshape(-1, 1, 2)], False, PLAN_COLOUR, line, cv2.LINE_AA)
+                # The arrowhead on the last stretch, pointing the way the gripper moves.
+                tail = pts[max(0, len(pts) - 1 - max(2, len(pts) // 6))]
+                cv2.arrowedLine(
+                    out,
+                    tuple(map(int, tail)),
+                    tuple(map(int, pts[-1])),
+                    PLAN_COLOUR,
+                    line,
+                    cv2.LINE_AA,
+                    tipLength=0.5,
+                )
+            start = tuple(int(v) for v in np.round(plan.start_xy))
+            cv2.circle(out, start, int(5 * unit), PLAN_COLOUR, -1, cv2.LINE_AA)
+        elif isinstance(plan, DilationPlan):
+            p = tuple(int(v) for v in np.round(plan.point_xy))
+            r = int(7 * unit)
+            cv2.line(out, (p[0] - r, p[1]), (p[0] + r, p[1]), PLAN_COLOUR, line, cv2.LINE_AA)
+            cv2.line(out, (p[0], p[1] - r), (p[0], p[1] + r), PLAN_COLOUR, line, cv2.LINE_AA)
+            ring = max(r + 2, int(round(plan.clearance_px)))
+            cv2.circle(out, p, ring, PLAN_COLOUR, max(1, line // 2), cv2.LINE_AA)
+
+
+def _draw_ridges(out: np.ndarray, ridges: np.ndarray) -> None:
+    """Paint the ridge pixels (a boolean image of ``out``'s size) in the ridge colour."""
+    out[ridges] = (0.4 * out[ridges] + 0.6 * np.array(RIDGE_COLOUR)).astype(np.uint8)
+
+
+def draw_overlay(
+    rgb: np.ndarray, result: PerceptionResult, ridges: np.ndarray | None = None
+) -> np.ndarray:
+    """Return an RGB uint8 overlay of ``result`` on ``rgb`` (the input is not modified);
+    ``ridges``, a boolean image of the same size, is drawn under everything else."""
     h, w = rgb.shape[:2]
     # Dim the picture so that the traces stand out on light and dark tables alike.
     out = (rgb.astype(np.float32) * 0.55 + 40).clip(0, 255).astype(np.uint8)
+    if ridges is not None:
+        _draw_ridges(out, ridges)
     unit = max(1.0, min(h, w) / 1080.0)
     thick = max(2, int(round(max(result.cable_width_px * 0.35, 2 * unit))))
     font = cv2.FONT_HERSHEY_SIMPLEX
@@ -82,6 +128,7 @@ def draw_overlay(rgb: np.ndarray, result: PerceptionResult) -> np.ndarray:
                 max(2, int(2 * unit)),
                 cv2.LINE_AA,
             )
+    _draw_plans(out, result, unit)
     paired = result.paired_connectors
     for c in result.connectors:
         xy = tuple(int(v) for v in np.round(c.xy))

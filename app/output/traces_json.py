@@ -2,8 +2,22 @@
 
 Beyond the contract's fields (which are all present, with the contract's names and meanings),
 each cable carries ``stop`` (why its trace ended), each connector ``paired`` (false for a
-connector whose cable could not be paired, e.g. the odd one out), and the top level
-``cable_width_px``, ``polarity`` and ``warnings``. Readers of the contract can ignore them.
+connector whose cable could not be paired, e.g. the odd one out), each divergence point its
+``plan`` (below), and the top level ``cable_width_px``, ``polarity`` and ``warnings``. Readers
+of the contract can ignore them.
+
+A divergence point's ``plan``, in image pixels like everything else:
+
+- ``{"kind": "push", "start", "through", "end", "direction", "path", ...}``: the Divergence
+  Push. The gripper goes down at ``start`` (on a ridge of the Cable Distance Transform, at least
+  ``gripper_clearance_px`` from every cable), slides along ``path`` through the divergence
+  point ``through`` and on to ``end``; ``direction`` is the unit push direction at ``through``;
+  ``contact`` is the inclusive index range of ``path`` where it touches the cables it pushes
+  (null when it touches none).
+- ``{"kind": "dilation", "point", "clearance_px", "region_area_px2", ...}``: the Cluster
+  Dilation. The closed gripper goes down at ``point`` (p*), which is ``clearance_px`` from the
+  nearest cable, and opens there.
+- ``{"kind": "none", "reason"}``: no safe motion was found; ``reason`` says why.
 """
 
 from __future__ import annotations
@@ -15,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from app import __version__
+from app.perception.motion_plans import DilationPlan, MotionPlan, PushPlan
 from app.perception.pipeline import PerceptionResult
 
 
@@ -24,6 +39,61 @@ def _r(v: float, nd: int = 2) -> float:
 
 def _path(path: np.ndarray) -> list[list[float]]:
     return [[_r(x), _r(y)] for x, y in np.asarray(path, dtype=np.float64)]
+
+
+def _xy(p) -> list[float]:
+    return [_r(p[0]), _r(p[1])]
+
+
+# A push path is written with points about this far apart (it is planned about 1 px apart).
+PUSH_PATH_STEP_PX = 3.0
+
+
+def _push_path(plan: PushPlan) -> tuple[np.ndarray, list[int] | None]:
+    """The push path thinned to about ``PUSH_PATH_STEP_PX`` between points, keeping its ends,
+    the divergence point and the contact stretch's ends; the contact range re-indexed."""
+    path = np.asarray(plan.path, np.float64)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    every = max(1, int(PUSH_PATH_STEP_PX / max(float(np.median(steps)) if len(steps) else 1, 1e-6)))
+    keep = {0, len(path) - 1, plan.through_index, *range(0, len(path), every)}
+    if plan.contact is not None:
+        keep.update(plan.contact)
+    kept = np.array(sorted(keep))
+    contact = None
+    if plan.contact is not None:
+        contact = [
+            int(np.searchsorted(kept, plan.contact[0])),
+            int(np.searchsorted(kept, plan.contact[1])),
+        ]
+    return path[kept], contact
+
+
+def plan_document(plan: MotionPlan) -> dict[str, Any]:
+    """One motion plan as plain JSON values (see the module docstring)."""
+    if isinstance(plan, PushPlan):
+        path, contact = _push_path(plan)
+        return {
+            "kind": "push",
+            "start": _xy(plan.start_xy),
+            "through": _xy(plan.through_xy),
+            "end": _xy(plan.end_xy),
+            "direction": [_r(plan.direction[0], 4), _r(plan.direction[1], 4)],
+            "path": _path(path),
+            "contact": contact,
+            "start_clearance_px": _r(plan.start_clearance_px),
+            "min_clearance_px": _r(plan.min_clearance_px),
+            "gripper_clearance_px": _r(plan.gripper_clearance_px),
+            "follows_ridge": plan.follows_ridge,
+        }
+    if isinstance(plan, DilationPlan):
+        return {
+            "kind": "dilation",
+            "point": _xy(plan.point_xy),
+            "clearance_px": _r(plan.clearance_px),
+            "region_area_px2": _r(plan.region_area_px2, 1),
+            "open_threshold_px": _r(plan.open_threshold_px),
+        }
+    return {"kind": "none", "reason": plan.reason}
 
 
 def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]:
@@ -60,8 +130,9 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
                 "kind": d.kind.value,
                 "density": d.density,
                 "traces": list(d.traces),
+                "plan": plan_document(plan),
             }
-            for d in result.divergence_points
+            for d, plan in zip(result.divergence_points, result.plans, strict=True)
         ],
         "objects": [],
         "timing_s": {

@@ -1,4 +1,5 @@
-"""The passive perception pipeline: image -> segmentation -> hubs -> connectors -> traces.
+"""The perception pipeline: image -> segmentation -> hubs -> connectors -> traces -> pairs ->
+divergence points -> the motion plan (in pixels) for each point.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
 the image alone.
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import PerceptionConfig
+from app.perception.cable_distance import CableDistance, NoPlan, cable_distance
 from app.perception.connectors import (
     arrival_labels,
     connectors_from_points,
@@ -23,6 +25,7 @@ from app.perception.connectors import (
 )
 from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
+from app.perception.motion_plans import MotionPlan, plan_for
 from app.perception.pairing import CableResult, pair_traces
 from app.perception.segmentation import CableMask, segment_cables
 from app.perception.tracer import CableTracer
@@ -44,9 +47,12 @@ class PerceptionResult:
     traces: tuple[Trace, ...]  # one per connector, in connector order
     cables: tuple[CableResult, ...]
     divergence_points: tuple[DivergencePoint, ...]
+    plans: tuple[MotionPlan, ...]  # one per divergence point, in the same order
     timing_s: dict[str, float]
     warnings: tuple[str, ...]
     segmentation: CableMask
+    # The Cable Distance Transform, when there was a divergence point to plan for.
+    cdt: CableDistance | None = None
 
     @property
     def paired_connectors(self) -> set[int]:
@@ -104,16 +110,30 @@ def perceive(
         traces = [tracer.trace(c) for c in connectors]
     elif connectors:
         warnings.append("no cable found in the image")
-    cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
     t3 = time.perf_counter()
     timing["tracing"] = t3 - t2
-    divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
+
+    # Analysis (METHOD.md steps 5-8): pairs, divergence points, and a plan for each point.
+    cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
     t4 = time.perf_counter()
-    timing["divergence"] = t4 - t3
-    timing["total"] = t4 - t0
+    divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
+    t5 = time.perf_counter()
+    h, w = rgb.shape[:2]
+    cdt = cable_distance(seg, (w, h)) if divergence else None
+    plans = tuple(plan_for(d, traces, cdt, seg.cable_width_px, cfg.plans) for d in divergence)
+    for d, plan in zip(divergence, plans, strict=True):
+        if isinstance(plan, NoPlan):
+            msg = f"no plan for the {d.kind.value} point at ({d.xy[0]:.0f}, {d.xy[1]:.0f}): "
+            warnings.append(msg + plan.reason)
+            logger.info(warnings[-1])
+    t6 = time.perf_counter()
+    timing["pairing"] = t4 - t3
+    timing["divergence"] = t5 - t4
+    timing["plans"] = t6 - t5
+    timing["analysis"] = t6 - t3
+    timing["total"] = t6 - t0
     if len(connectors) % 2 == 1 and not starts:
         warnings.append(f"odd number of connectors ({len(connectors)}): one cannot be paired")
-    h, w = rgb.shape[:2]
     result = PerceptionResult(
         width=w,
         height=h,
@@ -124,9 +144,11 @@ def perceive(
         traces=tuple(traces),
         cables=tuple(cables),
         divergence_points=tuple(divergence),
+        plans=plans,
         timing_s=timing,
         warnings=tuple(warnings),
         segmentation=seg,
+        cdt=cdt,
     )
     timing["per_cable"] = timing["total"] / max(1, result.estimated_cables)
     return result

@@ -3,6 +3,8 @@ the right kind by local density."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from app.perception.divergence import DivergenceKind
@@ -78,4 +80,12 @@ def test_divergence_points_are_reported_once_and_written_to_traces_json(cfg):
     assert [p["kind"] for p in doc["divergence_points"]] == [
         p.kind.value for p in result.divergence_points
     ]
-    assert all(set(p) == {"xy", "kind", "density", "traces"} for p in doc["divergence_points"])
+    points = doc["divergence_points"]
+    assert all(set(p) == {"xy", "kind", "density", "traces", "plan"} for p in points)
+    # Each point carries the plan for its kind (or says why there is none).
+    wanted = {"tangential": "push", "cluster": "dilation"}
+    for p in points:
+        assert p["plan"]["kind"] in (wanted[p["kind"]], "none")
+        if p["plan"]["kind"] == "none":
+            assert p["plan"]["reason"]
+    json.dumps(doc)  # plain JSON values throughout

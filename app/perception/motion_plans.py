@@ -1,0 +1,39 @@
+"""One entry point from a divergence point to the motion plan that resolves it (image pixels).
+
+A tangential crossing gets a Divergence Push (:mod:`app.perception.push_plan`), a cable
+cluster a Cluster Dilation (:mod:`app.perception.dilation_plan`); either may be a
+:class:`NoPlan` with its reason. The Cable Distance Transform they share is computed once per
+image with :func:`app.perception.cable_distance.cable_distance`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from app.config import PlanConfig
+from app.perception.cable_distance import CableDistance, NoPlan
+from app.perception.dilation_plan import DilationPlan, plan_dilation
+from app.perception.divergence import DivergenceKind, DivergencePoint
+from app.perception.push_plan import PushPlan, plan_push
+from app.perception.types import Trace
+
+MotionPlan = PushPlan | DilationPlan | NoPlan
+
+__all__ = ["DilationPlan", "MotionPlan", "NoPlan", "PushPlan", "plan_for"]
+
+
+def plan_for(
+    point: DivergencePoint,
+    traces: Sequence[Trace],
+    cdt: CableDistance,
+    width_px: float,
+    cfg: PlanConfig,
+) -> MotionPlan:
+    """The plan for one divergence point, chosen by its kind; ``traces`` are the traces that
+    ``point.traces`` indexes, ``width_px`` the measured cable width (image pixels)."""
+    if point.kind is DivergenceKind.CLUSTER:
+        return plan_dilation(point.xy, cdt, width_px, cfg)
+    i, j = point.traces
+    if not (0 <= i < len(traces) and 0 <= j < len(traces)):
+        return NoPlan(f"the point names traces {i} and {j}, of {len(traces)}", point.xy)
+    return plan_push(point.xy, traces[i].path, traces[j].path, cdt, width_px, cfg)
