@@ -181,6 +181,24 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_robot(args: argparse.Namespace) -> int:
+    """Benchmark the robot's kinematics: IK, FK and trajectory planning times."""
+    from app.robot.kinematics_bench import kinematics_benchmark
+    from app.robot.robot_config import load_robot_config
+
+    if args.n < 1:
+        raise TraceError(f"--n must be at least 1, got {args.n}")
+    cfg = load_robot_config(args.config)
+    rows = kinematics_benchmark(args.n, args.seed, cfg)
+    lines = ["| measurement | value |", "|---|---|"]
+    for name, value in rows:
+        shown = f"{100 * value:.1f}%" if name.endswith("fraction") else f"{value:.3f} ms"
+        lines.append(f"| {name.removesuffix('_ms').replace('_', ' ')} | {shown} |")
+    lines.append(f"({args.n} random targets in the workspace box, seed {args.seed})")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
 def _tiers(text: str) -> list[int]:
     try:
         tiers = [int(t) for t in text.split(",") if t.strip()]
@@ -270,6 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", help="also score the scenes (image + JSON pairs) in this folder")
     p.add_argument("--out", help="write bench_perception.json here")
     p.set_defaults(func=cmd_bench_perception)
+
+    p = sub.add_parser("bench-robot", help="IK, FK and trajectory planning times of the YuMi")
+    p.add_argument("--n", type=int, default=300, help="random targets (default 300)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", help="a robot YAML instead of robot_config/robot.yaml")
+    p.set_defaults(func=cmd_bench_robot)
     return parser
 
 

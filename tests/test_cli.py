@@ -608,3 +608,17 @@ def test_no_arguments_runs_the_main_job() -> None:
     assert "Traceback" not in proc.stdout + proc.stderr
     assert "error" not in proc.stderr.lower(), proc.stderr
     assert proc.stdout.strip(), "the main job says nothing about what it did"
+
+
+def test_bench_robot_prints_ik_and_planning_times(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench-robot", "--n", "5", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "| ik cold success fraction | 100.0% |" in out
+    for row in ("ik cold median", "ik warm median", "fk median", "line move plan median"):
+        assert f"| {row} | " in out and " ms |" in out
+
+
+def test_bench_robot_refuses_a_bad_count_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench-robot", "--n", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--n" in err

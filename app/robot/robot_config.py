@@ -1,0 +1,324 @@
+"""Typed, validated robot cell configuration, loaded from ``robot_config/robot.yaml``.
+
+The file holds what the kinematics, the trajectory planner and the safety gate need: where
+the table and the allowed TCP region are, the floors, the trajectory limits, the nominal arm
+posture and the IK settings. Every key is required and carries its unit in its name; unknown,
+missing, mistyped and out-of-range keys are refused with a one-line :class:`RobotConfigError`
+that names the file and the key. Values that must agree with each other or with the URDF
+(a box with ``min < max``, trajectory velocities at most the URDF's, a nominal posture inside
+the joint limits) are checked too.
+
+Joints are numbered as the controller numbers them (``joint_1`` .. ``joint_7``, RAPID/EGM
+order), the same for both arms; :mod:`app.robot.kinematics` maps them onto the chain.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from app.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "robot_config"
+DEFAULT_ROBOT_CONFIG = CONFIG_DIR / "robot.yaml"
+
+#: Controller joint numbers, in the order the config lists them.
+CONTROLLER_JOINTS = (1, 2, 3, 4, 5, 6, 7)
+ARM_SUFFIXES = {"left": "l", "right": "r"}
+
+
+class RobotConfigError(ConfigError):
+    """The robot configuration file is missing, malformed, or holds an invalid value."""
+
+
+def _bounded(lo: float, hi: float, doc: str) -> Any:
+    """A required field with an allowed closed range [lo, hi]; the YAML file holds its value."""
+    return field(metadata={"range": (lo, hi), "doc": doc})
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """The table the cables lie on, in the world frame (the URDF's ``world`` link)."""
+
+    surface_z_m: float = _bounded(-1.0, 2.0, "height of the table top")
+
+
+@dataclass(frozen=True)
+class WorkspaceConfig:
+    """The box, in the world frame, that every TCP sample of every motion must stay inside."""
+
+    x_min_m: float = _bounded(-2.0, 2.0, "near edge (towards the robot)")
+    x_max_m: float = _bounded(-2.0, 2.0, "far edge")
+    y_min_m: float = _bounded(-2.0, 2.0, "right edge, seen from the robot")
+    y_max_m: float = _bounded(-2.0, 2.0, "left edge, seen from the robot")
+    z_min_m: float = _bounded(-1.0, 3.0, "bottom, at most the contact floor")
+    z_max_m: float = _bounded(-1.0, 3.0, "top")
+
+
+@dataclass(frozen=True)
+class FloorConfig:
+    """How low the TCP may go, as heights above the table top."""
+
+    free_move_clearance_m: float = _bounded(0.0, 0.5, "lowest TCP height in free moves")
+    push_height_m: float = _bounded(0.0, 0.1, "lowest TCP height in contact moves")
+
+
+@dataclass(frozen=True)
+class JointMotionLimits:
+    """Limits a trajectory respects for one joint."""
+
+    max_velocity_rad_s: float = _bounded(0.01, 7.0, "at most the URDF's velocity limit")
+    max_acceleration_rad_s2: float = _bounded(0.1, 100.0, "acceleration limit")
+    max_jerk_rad_s3: float = _bounded(1.0, 5000.0, "jerk limit")
+
+
+@dataclass(frozen=True)
+class ArmJointLimits:
+    """Trajectory limits per joint, controller numbering, the same for both arms."""
+
+    joint_1: JointMotionLimits
+    joint_2: JointMotionLimits
+    joint_3: JointMotionLimits
+    joint_4: JointMotionLimits
+    joint_5: JointMotionLimits
+    joint_6: JointMotionLimits
+    joint_7: JointMotionLimits
+
+    def by_controller_joint(self) -> tuple[JointMotionLimits, ...]:
+        """The seven limits in controller order 1..7."""
+        return tuple(getattr(self, f"joint_{k}") for k in CONTROLLER_JOINTS)
+
+
+@dataclass(frozen=True)
+class JointPosture:
+    """One arm's joint values, controller numbering."""
+
+    joint_1_rad: float = _bounded(-5.1, 5.1, "joint 1")
+    joint_2_rad: float = _bounded(-5.1, 5.1, "joint 2")
+    joint_3_rad: float = _bounded(-5.1, 5.1, "joint 3")
+    joint_4_rad: float = _bounded(-5.1, 5.1, "joint 4")
+    joint_5_rad: float = _bounded(-5.1, 5.1, "joint 5")
+    joint_6_rad: float = _bounded(-5.1, 5.1, "joint 6")
+    joint_7_rad: float = _bounded(-5.1, 5.1, "joint 7")
+
+    def by_controller_joint(self) -> tuple[float, ...]:
+        """The seven values in controller order 1..7."""
+        return tuple(getattr(self, f"joint_{k}_rad") for k in CONTROLLER_JOINTS)
+
+
+@dataclass(frozen=True)
+class NominalPostureConfig:
+    """The elbow posture IK prefers, and the home posture, of each arm."""
+
+    left: JointPosture
+    right: JointPosture
+
+
+@dataclass(frozen=True)
+class CartesianConfig:
+    """TCP speed: the safety gate's limit for every motion, and straight-line (push) moves."""
+
+    tcp_speed_limit_m_s: float = _bounded(0.01, 1.5, "no TCP sample of any motion faster")
+    line_speed_m_s: float = _bounded(0.001, 1.5, "TCP speed of straight-line moves")
+    line_acceleration_m_s2: float = _bounded(0.01, 10.0, "TCP acceleration of line moves")
+    line_jerk_m_s3: float = _bounded(0.1, 1000.0, "TCP jerk of line moves")
+    line_waypoint_spacing_m: float = _bounded(0.0005, 0.05, "IK waypoints along a line")
+    line_deviation_tolerance_m: float = _bounded(1e-5, 0.01, "largest TCP deviation from a line")
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """Arm-arm collision check on per-link capsules (app/robot/kinematics.py)."""
+
+    min_arm_distance_m: float = _bounded(0.0, 0.5, "closest the two arms' capsules may come")
+
+
+@dataclass(frozen=True)
+class IkConfig:
+    """Damped least-squares IK (app/robot/kinematics.py)."""
+
+    position_tolerance_m: float = _bounded(1e-6, 0.01, "converged when the TCP is this close")
+    orientation_tolerance_rad: float = _bounded(1e-5, 0.1, "and turned at most this much")
+    max_iterations: int = _bounded(1, 10000, "iterations per attempt")
+    restarts: int = _bounded(0, 50, "attempts from seeded random postures after the nominal")
+    restart_seed: int = _bounded(0, 2**31 - 1, "seed of the restart postures' generator")
+    damping: float = _bounded(1e-6, 1.0, "damping of the least-squares step")
+    orientation_weight_m: float = _bounded(0.01, 10.0, "metres one radian of error counts as")
+    nullspace_gain: float = _bounded(0.0, 1.0, "pull towards the nominal posture per iteration")
+    nullspace_tolerance_rad: float = _bounded(
+        1e-6, 0.1, "done when, within tolerance, the pull's step is below this"
+    )
+    max_step_rad: float = _bounded(0.01, 1.0, "largest joint change per iteration")
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Safety gate settings not covered by the sections above."""
+
+    start_tolerance_rad: float = _bounded(
+        0.0, 0.5, "a motion's first sample is at most this far from the arm's current joints"
+    )
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The robot cell; load with :func:`load_robot_config`."""
+
+    urdf_file: str = field(metadata={"doc": "URDF path; relative paths are from the YAML file"})
+    control_period_s: float = _bounded(0.001, 0.1, "trajectory sample period (EGM: 0.004)")
+    table: TableConfig
+    workspace: WorkspaceConfig
+    floor: FloorConfig
+    joint_limits: ArmJointLimits
+    cartesian: CartesianConfig
+    nominal_posture: NominalPostureConfig
+    collision: CollisionConfig
+    ik: IkConfig
+    safety: SafetyConfig
+
+    @property
+    def free_floor_z_m(self) -> float:
+        """Lowest TCP z (world frame) of a free move."""
+        return self.table.surface_z_m + self.floor.free_move_clearance_m
+
+    @property
+    def contact_floor_z_m(self) -> float:
+        """Lowest TCP z (world frame) of a contact move."""
+        return self.table.surface_z_m + self.floor.push_height_m
+
+
+def _build(cls: type, data: Any, where: str) -> Any:
+    """Dataclass ``cls`` from a mapping, checking keys, types and ranges."""
+    if not isinstance(data, dict):
+        raise RobotConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(str(k) for k in set(data) - set(known))
+    if unknown:
+        raise RobotConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
+    missing = sorted(set(known) - set(data))
+    if missing:
+        raise RobotConfigError(f"{where}: missing key(s) {', '.join(missing)}")
+    hints = typing.get_type_hints(cls)
+    values: dict[str, Any] = {}
+    for name, f in known.items():
+        key = f"{where}.{name}"
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = _build(hint, data[name], key)
+        else:
+            values[name] = _scalar(data[name], hint, key, f.metadata.get("range"))
+    return cls(**values)
+
+
+def _scalar(value: Any, hint: Any, key: str, bounds: tuple[float, float] | None) -> Any:
+    if hint is str:
+        if not isinstance(value, str) or not value:
+            raise RobotConfigError(f"{key}: expected a non-empty string, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise RobotConfigError(f"{key}: expected an integer, got {value!r}")
+    elif isinstance(value, bool) or not isinstance(value, int | float):
+        raise RobotConfigError(f"{key}: expected a number, got {value!r}")
+    else:
+        value = float(value)
+    if bounds is not None and not bounds[0] <= value <= bounds[1]:
+        raise RobotConfigError(
+            f"{key}: {value} is outside the allowed range [{bounds[0]}, {bounds[1]}]"
+        )
+    return value
+
+
+def urdf_joint_limits(urdf: Path) -> dict[str, tuple[float, float, float]]:
+    """``{joint name: (lower_rad, upper_rad, velocity_rad_s)}`` of the URDF's revolute joints."""
+    try:
+        root = ET.parse(urdf).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise RobotConfigError(f"{urdf}: not a readable URDF ({exc})") from exc
+    limits = {}
+    for joint in root.iter("joint"):
+        lim = joint.find("limit")
+        if joint.get("type") == "revolute" and lim is not None:
+            limits[joint.get("name", "")] = (
+                float(lim.get("lower", "nan")),
+                float(lim.get("upper", "nan")),
+                float(lim.get("velocity", "nan")),
+            )
+    return limits
+
+
+def _check_consistency(cfg: RobotConfig, where: str) -> None:
+    """Cross-key checks: ordered ranges, floors inside the box, limits within the URDF's."""
+    ws = cfg.workspace
+    for axis in "xyz":
+        lo, hi = getattr(ws, f"{axis}_min_m"), getattr(ws, f"{axis}_max_m")
+        if lo >= hi:
+            raise RobotConfigError(
+                f"{where}: workspace.{axis}_min_m ({lo}) must be below {axis}_max_m ({hi})"
+            )
+    if cfg.floor.push_height_m >= cfg.floor.free_move_clearance_m:
+        raise RobotConfigError(
+            f"{where}: floor.push_height_m ({cfg.floor.push_height_m}) must be below "
+            f"free_move_clearance_m ({cfg.floor.free_move_clearance_m})"
+        )
+    if ws.z_min_m > cfg.contact_floor_z_m:
+        raise RobotConfigError(
+            f"{where}: workspace.z_min_m ({ws.z_min_m}) is above the contact floor "
+            f"(table.surface_z_m + floor.push_height_m = {cfg.contact_floor_z_m:.4f})"
+        )
+    if ws.z_max_m <= cfg.free_floor_z_m:
+        raise RobotConfigError(
+            f"{where}: workspace.z_max_m ({ws.z_max_m}) must be above the free-move floor "
+            f"({cfg.free_floor_z_m:.4f})"
+        )
+    if cfg.cartesian.line_speed_m_s > cfg.cartesian.tcp_speed_limit_m_s:
+        raise RobotConfigError(
+            f"{where}: cartesian.line_speed_m_s ({cfg.cartesian.line_speed_m_s}) exceeds "
+            f"tcp_speed_limit_m_s ({cfg.cartesian.tcp_speed_limit_m_s})"
+        )
+    urdf = Path(cfg.urdf_file)
+    if not urdf.is_file():
+        raise RobotConfigError(f"{where}: urdf_file {urdf} not found")
+    urdf_limits = urdf_joint_limits(urdf)
+    motion = cfg.joint_limits.by_controller_joint()
+    for arm, suffix in ARM_SUFFIXES.items():
+        posture = getattr(cfg.nominal_posture, arm).by_controller_joint()
+        for k, lim, value in zip(CONTROLLER_JOINTS, motion, posture, strict=True):
+            name = f"yumi_joint_{k}_{suffix}"
+            if name not in urdf_limits:
+                raise RobotConfigError(f"{where}: the URDF {urdf} has no revolute joint {name}")
+            lower, upper, vmax = urdf_limits[name]
+            if lim.max_velocity_rad_s > vmax:
+                raise RobotConfigError(
+                    f"{where}: joint_limits.joint_{k}.max_velocity_rad_s "
+                    f"({lim.max_velocity_rad_s}) exceeds the URDF's {vmax} rad/s for {name}"
+                )
+            if not lower <= value <= upper:
+                raise RobotConfigError(
+                    f"{where}: nominal_posture.{arm}.joint_{k}_rad ({value}) is outside "
+                    f"{name}'s limits [{lower}, {upper}]"
+                )
+
+
+def load_robot_config(path: str | Path | None = None) -> RobotConfig:
+    """The robot configuration at ``path`` (default: the shipped ``robot_config/robot.yaml``),
+    fully validated. The URDF path is resolved against the YAML file's folder."""
+    p = Path(path) if path is not None else DEFAULT_ROBOT_CONFIG
+    if not p.is_file():
+        raise RobotConfigError(f"{p}: robot config file not found")
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise RobotConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+    cfg = _build(RobotConfig, data, str(p))
+    urdf = Path(cfg.urdf_file)
+    if not urdf.is_absolute():
+        cfg = dataclasses.replace(cfg, urdf_file=str((p.parent / urdf).resolve()))
+    _check_consistency(cfg, str(p))
+    return cfg
