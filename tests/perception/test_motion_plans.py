@@ -1,0 +1,71 @@
+"""The plans the pipeline makes for the divergence points of whole generated scenes (every tier,
+both polarities, a wild one): every push starts clear of every cable and comes close to one only
+in its one contact stretch around the point; every dilation point lies in open space with the
+required clearance. Clearances are measured with an independent exact distance transform."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from app.perception.cable_distance import NoPlan
+from app.perception.dilation_plan import DilationPlan
+from app.perception.divergence import DivergenceKind
+from app.perception.pipeline import perceive
+from app.perception.push_plan import PushPlan
+from app.scenes.synthetic import render_scene, tier_spec
+
+SCENES = [
+    (1, 11, {}),
+    (2, 12, {"polarity": "dark_on_light"}),
+    (3, 13, {}),
+    (4, 14, {}),
+    (4, 15, {"curve_style": "wild"}),
+    (3, 16, {"noise_sigma": 6.0, "blur_sigma": 1.2}),
+]
+
+
+def _clearance(seg, pts: np.ndarray) -> np.ndarray:
+    exact = ndimage.distance_transform_edt(seg.mask == 0) / seg.scale
+    q = seg.to_work(np.atleast_2d(pts))
+    return ndimage.map_coordinates(exact, [q[:, 1], q[:, 0]], order=1, mode="nearest")
+
+
+@pytest.mark.parametrize(("tier", "seed", "look"), SCENES)
+def test_every_plan_of_a_generated_scene_keeps_its_clearance(cfg, tier, seed, look):
+    spec = tier_spec(tier, width=1280, height=720, **look)
+    result = perceive(render_scene(spec, seed=seed).image, cfg)
+    assert len(result.plans) == len(result.divergence_points)
+    w_px = result.cable_width_px
+    d_safe = cfg.plans.gripper_clearance_widths * w_px
+    tau_o = max(cfg.plans.dilation_open_widths, cfg.plans.gripper_clearance_widths) * w_px
+    made = 0
+    for point, plan in zip(result.divergence_points, result.plans, strict=True):
+        if isinstance(plan, NoPlan):
+            assert plan.reason and plan.xy == point.xy
+            continue
+        made += 1
+        if point.kind is DivergenceKind.TANGENTIAL:
+            assert isinstance(plan, PushPlan)
+            clear = _clearance(result.segmentation, plan.path)
+            assert clear[0] >= d_safe - 0.5  # interpolation of the exact map, not the planner's
+            np.testing.assert_allclose(plan.path[plan.through_index], point.xy, atol=1e-6)
+            low = np.flatnonzero(clear < d_safe - 0.5)
+            if len(low):
+                # One contact stretch, around the divergence point.
+                assert plan.contact is not None
+                c0, c1 = plan.contact
+                assert c0 <= plan.through_index <= c1
+                assert c0 <= low.min() and low.max() <= c1
+            assert (plan.path >= 0).all()
+            assert (plan.path[:, 0] <= result.width - 1).all()
+            assert (plan.path[:, 1] <= result.height - 1).all()
+        else:
+            assert isinstance(plan, DilationPlan)
+            assert _clearance(result.segmentation, plan.point_xy)[0] >= tau_o - 0.5
+            reach = cfg.plans.dilation_search_radius_widths * w_px
+            assert np.linalg.norm(np.subtract(plan.point_xy, point.xy)) <= reach + 1.0
+    # Most points of a real scene get a plan (a refusal is honest, but should be the exception).
+    if len(result.plans) >= 3:
+        assert made >= len(result.plans) // 2
