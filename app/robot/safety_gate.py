@@ -244,5 +244,5 @@ def check_motion(
 
 
 def _refuse(trajectory: JointTrajectory, reasons: list[str]) -> SafetyVerdict:
-    log.warning("safety gate refused a %s-arm motion: %s", trajectory.arm, "; ".join(reasons))
+    log.debug("safety gate refused a %s-arm motion: %s", trajectory.arm, "; ".join(reasons))
     return SafetyVerdict(tuple(reasons))

@@ -1,0 +1,1 @@
+"""Robot backends: the interface every motion goes through, the safety-gated wrapper, the fake."""

@@ -1,0 +1,158 @@
+"""The robot backend interface: every motion of the cell goes through a :class:`RobotBackend`.
+
+One interface serves the pybullet cell, the real YuMi and the test fakes. It is a polling
+interface, because the behaviour tree polls: :meth:`RobotBackend.start_motion` hands a
+trajectory over and returns at once (accepted, or refused with a typed outcome);
+:meth:`RobotBackend.motion_status` says whether it is still running and, once it is not, how
+it ended; :meth:`RobotBackend.cancel` stops it. :meth:`RobotBackend.execute` is the blocking
+form built on those three and :meth:`RobotBackend.step`.
+
+The backend has its own clock (:meth:`RobotBackend.now_s`, :meth:`RobotBackend.step`):
+simulated time in simulation, where ``step`` advances the physics, and wall time on the real
+robot, where ``step`` waits. One motion runs at a time (either arm): the safety gate checks a
+motion against the other arm where it is now, which holds only while that arm stands still.
+
+Gripper commands (:meth:`RobotBackend.set_gripper`) are blocking: the fingers' travel is short
+and the behaviour tree gains nothing from polling it.
+
+Backends never check motions themselves: :class:`~app.backends.gated_backend.GatedBackend`
+puts the safety gate in front of them, and :func:`~app.backends.factory.make_backend` only
+hands out gated backends.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import TraceError
+from app.robot.trajectory import JointTrajectory
+
+log = logging.getLogger(__name__)
+
+
+class BackendError(TraceError):
+    """A backend cannot be made or used: an unknown kind, a missing dependency."""
+
+
+class ExecutionStatus(enum.Enum):
+    """How a motion, a gripper command or a skill ended."""
+
+    SUCCESS = "success"
+    #: the request does not fit the robot's state (busy, wrong arm, opening out of range)
+    PRECONDITION_FAILURE = "precondition failure"
+    #: no IK solution or no trajectory for some part of it
+    PLANNING_FAILURE = "planning failure"
+    #: the safety gate refused it; nothing moved
+    SAFETY_REFUSED = "safety refused"
+    #: the robot failed while moving (a fault, a collision, a controller error)
+    EXECUTION_FAILURE = "execution failure"
+    #: stopped on request
+    CANCELLED = "cancelled"
+
+
+@dataclass(frozen=True)
+class MotionOutcome:
+    """A typed outcome and a message that says why (empty on success)."""
+
+    status: ExecutionStatus
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status is ExecutionStatus.SUCCESS
+
+    @classmethod
+    def success(cls) -> MotionOutcome:
+        return cls(ExecutionStatus.SUCCESS)
+
+
+@dataclass(frozen=True)
+class MotionStatus:
+    """What :meth:`RobotBackend.motion_status` reports: whether a motion is running and, when
+    none is, how the last one ended (``None`` before the first)."""
+
+    running: bool
+    outcome: MotionOutcome | None
+
+
+class RobotBackend(ABC):
+    """The abstract robot cell. Joint vectors are one arm's seven joints in chain order
+    (see :mod:`app.robot.kinematics`); finger openings are per finger, metres."""
+
+    @abstractmethod
+    def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
+        """Start moving ``trajectory.arm`` along ``trajectory`` and return at once: SUCCESS
+        when the motion was accepted and started, or why it was not (nothing moves then)."""
+
+    @abstractmethod
+    def motion_status(self) -> MotionStatus:
+        """The state of the current (or last) motion."""
+
+    @abstractmethod
+    def cancel(self) -> None:
+        """Stop the running motion, if any; it then ends CANCELLED."""
+
+    @abstractmethod
+    def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
+        """Move the arm's fingers to ``opening_m`` per finger and wait until they are there."""
+
+    @abstractmethod
+    def joint_state(self) -> dict[str, np.ndarray]:
+        """Each arm's measured joints: ``{"left": (7,), "right": (7,)}``, chain order."""
+
+    @abstractmethod
+    def gripper_state(self) -> dict[str, float]:
+        """Each arm's measured finger opening, metres."""
+
+    @abstractmethod
+    def capture_image(self) -> np.ndarray:
+        """An overhead RGB image (H, W, 3) uint8, with the arms out of view."""
+
+    @abstractmethod
+    def step(self, seconds: float) -> None:
+        """Let ``seconds`` of backend time pass (simulate them, or wait)."""
+
+    @abstractmethod
+    def now_s(self) -> float:
+        """The backend clock, seconds."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release the backend (disconnect, stop the simulation); it is unusable afterwards."""
+
+    def execute(
+        self, trajectory: JointTrajectory, *, poll_s: float = 0.004, timeout_s: float | None = None
+    ) -> MotionOutcome:
+        """Run ``trajectory`` to its end (blocking): start it, then step the backend clock by
+        ``poll_s`` until it ends. Past ``timeout_s`` of backend time (default: twice the
+        trajectory's duration plus a second) the motion is cancelled and EXECUTION_FAILURE
+        returned."""
+        started = self.start_motion(trajectory)
+        if not started.ok:
+            return started
+        limit = 2.0 * trajectory.duration_s + 1.0 if timeout_s is None else timeout_s
+        t0 = self.now_s()
+        while True:
+            status = self.motion_status()
+            if not status.running:
+                assert status.outcome is not None
+                return status.outcome
+            if self.now_s() - t0 > limit:
+                self.cancel()
+                log.warning("%s-arm motion still running after %.1f s", trajectory.arm, limit)
+                return MotionOutcome(
+                    ExecutionStatus.EXECUTION_FAILURE,
+                    f"the {trajectory.arm}-arm motion did not end within {limit:.1f} s",
+                )
+            self.step(poll_s)
+
+    def __enter__(self) -> RobotBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,95 @@
+"""The safety gate in front of a backend: no trajectory reaches the robot unchecked.
+
+:class:`GatedBackend` wraps any :class:`~app.backends.backend.RobotBackend`. Before it passes
+a trajectory on it refreshes the kinematics from the inner backend's measured joints (the
+gate checks a motion's first sample and the other arm against them) and runs
+:func:`~app.robot.safety_gate.check_motion`; a refused motion is answered SAFETY_REFUSED with
+the gate's reasons and never reaches the inner backend. A motion while another one runs, and a
+gripper opening outside the fingers' travel, are refused as PRECONDITION_FAILURE.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from app.backends.backend import ExecutionStatus, MotionOutcome, MotionStatus, RobotBackend
+from app.robot.kinematics import ARMS, FINGER_RANGE_M, YumiKinematics
+from app.robot.robot_config import RobotConfig
+from app.robot.safety_gate import check_motion
+from app.robot.trajectory import JointTrajectory
+
+log = logging.getLogger(__name__)
+
+
+class GatedBackend(RobotBackend):
+    """``inner`` behind the safety gate, checked with ``kin`` (whose state this wrapper keeps
+    in step with the inner backend's measured joints) and ``cfg``."""
+
+    def __init__(self, inner: RobotBackend, kin: YumiKinematics, cfg: RobotConfig) -> None:
+        self.inner = inner
+        self.kin = kin
+        self.cfg = cfg
+
+    def sync_kinematics(self) -> None:
+        """Copy the inner backend's measured joints and finger openings into ``kin``."""
+        for arm, q in self.inner.joint_state().items():
+            self.kin.set_arm_joints(arm, q)
+        for arm, opening in self.inner.gripper_state().items():
+            self.kin.set_gripper_opening(arm, float(np.clip(opening, *FINGER_RANGE_M)))
+
+    def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
+        if self.inner.motion_status().running:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"a motion is running: the {trajectory.arm}-arm motion must wait for it",
+            )
+        self.sync_kinematics()
+        verdict = check_motion(trajectory, self.kin, self.cfg)
+        if not verdict.ok:
+            reasons = "; ".join(verdict.reasons)
+            log.warning("refused a %s-arm motion before the backend: %s", trajectory.arm, reasons)
+            return MotionOutcome(ExecutionStatus.SAFETY_REFUSED, reasons)
+        return self.inner.start_motion(trajectory)
+
+    def motion_status(self) -> MotionStatus:
+        return self.inner.motion_status()
+
+    def cancel(self) -> None:
+        self.inner.cancel()
+
+    def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
+        if arm not in ARMS:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"unknown arm {arm!r} (the arms are {', '.join(ARMS)})",
+            )
+        lo, hi = FINGER_RANGE_M
+        if not np.isfinite(opening_m) or not lo <= opening_m <= hi:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"{arm} gripper: finger opening {opening_m} m outside [{lo}, {hi}] m",
+            )
+        outcome = self.inner.set_gripper(arm, opening_m)
+        if outcome.ok:
+            self.kin.set_gripper_opening(arm, opening_m)
+        return outcome
+
+    def joint_state(self) -> dict[str, np.ndarray]:
+        return self.inner.joint_state()
+
+    def gripper_state(self) -> dict[str, float]:
+        return self.inner.gripper_state()
+
+    def capture_image(self) -> np.ndarray:
+        return self.inner.capture_image()
+
+    def step(self, seconds: float) -> None:
+        self.inner.step(seconds)
+
+    def now_s(self) -> float:
+        return self.inner.now_s()
+
+    def close(self) -> None:
+        self.inner.close()

@@ -1,0 +1,86 @@
+"""Cluster Dilation: open the gripper inside a cluster and turn it to spread the cables.
+
+From a :class:`~app.perception.dilation_plan.DilationPlan` (image pixels) the skill maps p*
+onto the table and plans, for the arm of its choice:
+
+1. close the gripper; a joint move to above p* at the approach height;
+2. a straight line down to the push height (a contact move);
+3. open the gripper fully (0.025 m per finger);
+4. turn the wrist half a turn one way and back: joint moves of the last joint (joint 6),
+   whose axis passes through the TCP, so the fingertips turn on the spot at the push height;
+   the way with more room to the joint's limits is taken;
+5. close the gripper; a straight line up to the approach height; a joint move home.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.backends.backend import RobotBackend
+from app.perception.dilation_plan import DilationPlan
+from app.robot.kinematics import FINGER_RANGE_M, YumiKinematics
+from app.robot.robot_config import RobotConfig
+from skills.projection import TableProjection, to_table
+from skills.sequence import (
+    SequenceBuilder,
+    SkillOutcome,
+    SkillPlan,
+    execute_plan,
+    plan_with_preferred_arm,
+)
+
+#: Index of the wrist's last joint (controller joint 6) in chain order.
+WRIST_JOINT = 6
+#: Yaws tried in turn: the nominal posture's (half a turn from world x), then across it.
+_YAWS = (np.pi, np.pi / 2)
+
+
+class ClusterDilation:
+    """Plans and runs Cluster Dilations with the kinematics' current state as the start."""
+
+    name = "cluster dilation"
+
+    def __init__(
+        self,
+        kin: YumiKinematics,
+        cfg: RobotConfig,
+        *,
+        push_clearance_m: float = 0.0015,
+        approach_clearance_m: float = 0.02,
+        turn_rad: float = np.pi,
+    ) -> None:
+        self.kin = kin
+        self.cfg = cfg
+        self.push_z_m = cfg.contact_floor_z_m + push_clearance_m
+        self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
+        self.turn_rad = turn_rad
+
+    def plan(
+        self, dilation: DilationPlan, projection: TableProjection, arm: str | None = None
+    ) -> SkillPlan:
+        """The dilation's full sequence (by ``arm``, or the preferred arm that can), or why
+        not."""
+        point = to_table(projection, dilation.point_xy)
+
+        def build(b: SequenceBuilder, yaw_rad: float) -> None:
+            b.gripper(0.0)
+            b.joint_move(b.ik([*point, self.approach_z_m], yaw_rad, "above p*"), "approach")
+            b.line_move([*point, self.push_z_m], "down into the cluster", contact=True)
+            b.gripper(FINGER_RANGE_M[1])
+            down = b.q.copy()
+            lower, upper = self.kin.joint_limits(b.arm)
+            room_up = upper[WRIST_JOINT] - down[WRIST_JOINT]
+            room_down = down[WRIST_JOINT] - lower[WRIST_JOINT]
+            turned = down.copy()
+            turned[WRIST_JOINT] += self.turn_rad if room_up >= room_down else -self.turn_rad
+            b.joint_move(turned, "turn the wrist", contact=True)
+            b.joint_move(down, "turn the wrist back", contact=True)
+            b.gripper(0.0)
+            b.line_move([*point, self.approach_z_m], "lift", contact=True)
+            b.joint_move(self.kin.nominal(b.arm), "home")
+
+        return plan_with_preferred_arm(self.kin, self.cfg, self.name, point, _YAWS, build, arm)
+
+    def execute(self, backend: RobotBackend, plan: SkillPlan) -> SkillOutcome:
+        """Send ``plan`` through ``backend`` and wait for its end."""
+        return execute_plan(backend, plan)

@@ -1,0 +1,95 @@
+"""Divergence Push: slide the closed gripper through a divergence point to part two cables.
+
+From a :class:`~app.perception.push_plan.PushPlan` (image pixels) the skill maps the start,
+the through-point d and the end onto the table and plans, for the arm of its choice:
+
+1. close the gripper;
+2. a joint move to above the start, at the approach height (the free-move floor plus
+   ``approach_clearance_m``);
+3. a straight line down to the push height (the contact floor plus ``push_clearance_m``: a
+   little above the lowest a contact move may go, below the cables' middle);
+4. straight lines at the push height through d to the end (the push);
+5. a straight line up to the approach height above the end;
+6. a joint move home.
+
+Steps 3 to 5 are contact moves (the gate lets them below the free-move floor, never below the
+push height). The gripper is pointed down with its fingers' opening direction (the TCP's x
+axis) across the push: the closed fingers then lead with their narrow edge, which enters the
+wedge between the cables where it is narrowest, and press each cable sideways with the flat
+outer face of one finger, the two cables parted symmetrically. The yaw half a turn away grips
+alike and is tried when the first fails.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.backends.backend import ExecutionStatus, RobotBackend
+from app.perception.push_plan import PushPlan
+from app.robot.kinematics import YumiKinematics
+from app.robot.robot_config import RobotConfig
+from skills.projection import TableProjection, to_table
+from skills.sequence import (
+    SequenceBuilder,
+    SkillOutcome,
+    SkillPlan,
+    down_yaws,
+    execute_plan,
+    plan_with_preferred_arm,
+)
+
+#: A push shorter than this on the table has no direction.
+_MIN_PUSH_M = 1e-3
+
+
+class DivergencePush:
+    """Plans and runs Divergence Pushes with the kinematics' current state as the start."""
+
+    name = "divergence push"
+
+    def __init__(
+        self,
+        kin: YumiKinematics,
+        cfg: RobotConfig,
+        *,
+        push_clearance_m: float = 0.0015,
+        approach_clearance_m: float = 0.02,
+    ) -> None:
+        self.kin = kin
+        self.cfg = cfg
+        self.push_z_m = cfg.contact_floor_z_m + push_clearance_m
+        self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
+
+    def plan(
+        self, push: PushPlan, projection: TableProjection, arm: str | None = None
+    ) -> SkillPlan:
+        """The push's full sequence (by ``arm``, or the preferred arm that can), or why not."""
+        start = to_table(projection, push.start_xy)
+        through = to_table(projection, push.through_xy)
+        end = to_table(projection, push.end_xy)
+        heading = end - through if np.linalg.norm(end - through) >= _MIN_PUSH_M else end - start
+        if np.linalg.norm(heading) < _MIN_PUSH_M:
+            return SkillPlan.failure(
+                self.name,
+                ExecutionStatus.PRECONDITION_FAILURE,
+                "the push is shorter than 1 mm on the table: it has no direction",
+            )
+        yaw = float(np.arctan2(heading[1], heading[0])) + np.pi / 2
+
+        def build(b: SequenceBuilder, yaw_rad: float) -> None:
+            b.gripper(0.0)
+            above_start = [*start, self.approach_z_m]
+            b.joint_move(b.ik(above_start, yaw_rad, "above the start"), "approach")
+            b.line_move([*start, self.push_z_m], "down to the push height", contact=True)
+            b.line_move([*through, self.push_z_m], "push to the divergence point", contact=True)
+            b.line_move([*end, self.push_z_m], "push beyond it", contact=True)
+            b.line_move([*end, self.approach_z_m], "lift", contact=True)
+            b.joint_move(self.kin.nominal(b.arm), "home")
+
+        return plan_with_preferred_arm(
+            self.kin, self.cfg, self.name, through, down_yaws(yaw), build, arm
+        )
+
+    def execute(self, backend: RobotBackend, plan: SkillPlan) -> SkillOutcome:
+        """Send ``plan`` through ``backend`` and wait for its end."""
+        return execute_plan(backend, plan)

@@ -1,0 +1,74 @@
+"""Fixtures and helpers of the skill tests: config, kinematics, a gated fake backend, an
+affine pixel-to-table projection and checks on planned sequences."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pytest
+
+from app.backends.fake_backend import FakeBackend
+from app.backends.gated_backend import GatedBackend
+from app.robot.kinematics import ARMS, YumiKinematics
+from app.robot.robot_config import RobotConfig, load_robot_config
+from app.robot.safety_gate import check_motion
+from skills.sequence import SkillPlan
+
+#: Metres per pixel of the fake camera.
+SCALE_M = 0.0005
+
+
+class AffineProjection:
+    """A camera looking straight down: pixel (0, 0) at world (0.55, 0.45), image x to world
+    -y and image y to world -x, 0.5 mm a pixel."""
+
+    def pixel_to_table(self, xy: Sequence[float]) -> tuple[float, float]:
+        return 0.55 - SCALE_M * float(xy[1]), 0.45 - SCALE_M * float(xy[0])
+
+    def table_to_pixel(self, x: float, y: float) -> tuple[float, float]:
+        return (0.45 - y) / SCALE_M, (0.55 - x) / SCALE_M
+
+
+@pytest.fixture(scope="session")
+def cfg() -> RobotConfig:
+    return load_robot_config()
+
+
+@pytest.fixture
+def kin(cfg: RobotConfig) -> YumiKinematics:
+    """Both arms at their nominal posture, grippers closed."""
+    return YumiKinematics(cfg)
+
+
+@pytest.fixture
+def projection() -> AffineProjection:
+    return AffineProjection()
+
+
+@pytest.fixture
+def fake(kin: YumiKinematics) -> FakeBackend:
+    return FakeBackend({arm: kin.arm_joints(arm) for arm in ARMS})
+
+
+@pytest.fixture
+def gated(fake: FakeBackend, kin: YumiKinematics, cfg: RobotConfig) -> GatedBackend:
+    return GatedBackend(fake, kin, cfg)
+
+
+def assert_chained_and_gated(plan: SkillPlan, kin: YumiKinematics, cfg: RobotConfig) -> None:
+    """Each trajectory starts where the previous one ends (the first at the arm's current
+    joints) and passes the gate from there; the kinematics are left as they were."""
+    assert plan.ok, plan.outcome.message
+    assert plan.arm is not None
+    saved = kin.arm_joints(plan.arm)
+    q = saved
+    for traj in plan.trajectories:
+        assert traj.arm == plan.arm
+        np.testing.assert_allclose(traj.start, q, atol=1e-9)
+        kin.set_arm_joints(plan.arm, traj.start)
+        verdict = check_motion(traj, kin, cfg)
+        assert verdict.ok, verdict.reasons
+        q = traj.goal
+    kin.set_arm_joints(plan.arm, saved)
+    np.testing.assert_allclose(plan.trajectories[-1].goal, kin.nominal(plan.arm), atol=1e-9)
