@@ -8,7 +8,9 @@ the through-point d and the end onto the table and plans, for the arm of its cho
    ``approach_clearance_m``);
 3. a straight line down to the push height (the contact floor plus ``push_clearance_m``: a
    little above the lowest a contact move may go, below the cables' middle);
-4. straight lines at the push height through d to the end (the push);
+4. at the push height through d to the end (the push): one straight line each way when the plan
+   is straight, else straight lines between points of the plan's ridge-following path about
+   ``ridge_waypoint_m`` apart, so that the gripper keeps to the ridge as the plan does;
 5. a straight line up to the approach height above the end;
 6. a joint move home.
 
@@ -42,6 +44,19 @@ from skills.sequence import (
 _MIN_PUSH_M = 1e-3
 
 
+def _waypoints(points: np.ndarray, spacing_m: float) -> list[np.ndarray]:
+    """Points of the polyline ``points`` (table metres) about ``spacing_m`` apart, without its
+    first point and always with its last."""
+    kept: list[np.ndarray] = []
+    last = points[0]
+    for p in points[1:-1]:
+        if np.linalg.norm(p - last) >= spacing_m:
+            kept.append(p)
+            last = p
+    kept.append(points[-1])
+    return kept
+
+
 class DivergencePush:
     """Plans and runs Divergence Pushes with the kinematics' current state as the start."""
 
@@ -54,9 +69,11 @@ class DivergencePush:
         *,
         push_clearance_m: float = 0.0015,
         approach_clearance_m: float = 0.02,
+        ridge_waypoint_m: float = 0.01,
     ) -> None:
         self.kin = kin
         self.cfg = cfg
+        self.ridge_waypoint_m = ridge_waypoint_m
         self.push_z_m = cfg.contact_floor_z_m + push_clearance_m
         self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
 
@@ -75,14 +92,23 @@ class DivergencePush:
                 "the push is shorter than 1 mm on the table: it has no direction",
             )
         yaw = float(np.arctan2(heading[1], heading[0])) + np.pi / 2
+        if push.follows_ridge:
+            on_table = np.array([to_table(projection, p) for p in push.path])
+            k = push.through_index
+            approach = _waypoints(on_table[: k + 1], self.ridge_waypoint_m)
+            beyond = _waypoints(on_table[k:], self.ridge_waypoint_m)
+        else:
+            approach, beyond = [through], [end]
 
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(0.0)
             above_start = [*start, self.approach_z_m]
             b.joint_move(b.ik(above_start, yaw_rad, "above the start"), "approach")
             b.line_move([*start, self.push_z_m], "down to the push height", contact=True)
-            b.line_move([*through, self.push_z_m], "push to the divergence point", contact=True)
-            b.line_move([*end, self.push_z_m], "push beyond it", contact=True)
+            for xy in approach:
+                b.line_move([*xy, self.push_z_m], "push to the divergence point", contact=True)
+            for xy in beyond:
+                b.line_move([*xy, self.push_z_m], "push beyond it", contact=True)
             b.line_move([*end, self.approach_z_m], "lift", contact=True)
             b.joint_move(self.kin.nominal(b.arm), "home")
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -175,3 +177,25 @@ def test_runner_cancel_stops_the_motion(
     assert not status.running and status.outcome is not None
     assert status.outcome.status is ExecutionStatus.CANCELLED
     assert len(fake.motions) == 1
+
+
+def test_a_ridge_following_push_keeps_to_the_planned_curve(
+    kin: YumiKinematics, cfg: RobotConfig, projection: AffineProjection
+) -> None:
+    """A plan that follows a bent ridge is pushed along the bend, not along its chord."""
+    # An arc on the table from (0.30, 0.20) through d = (0.35, 0.26) to (0.40, 0.20):
+    # the chord start -> d -> end would cut 2 cm inside it.
+    t = np.linspace(np.pi, 0.0, 121)
+    arc = np.stack([0.35 + 0.05 * np.cos(t), 0.20 + 0.06 * np.sin(t)], axis=1)
+    px = np.array([projection.table_to_pixel(x, y) for x, y in arc])
+    base = push_plan(projection, tuple(arc[0]), tuple(arc[60]), tuple(arc[-1]))
+    plan_px = dataclasses.replace(base, path=px, through_index=60, follows_ridge=True)
+    skill = DivergencePush(kin, cfg)
+    plan = skill.plan(plan_px, projection)
+    assert_chained_and_gated(plan, kin, cfg)
+    contact = [t for t in plan.trajectories if t.contact]
+    pushed = np.vstack([kin.tcp_positions(plan.arm, t.positions_rad) for t in contact[1:-1]])
+    # Every TCP sample of the push lies within a few millimetres of the planned curve.
+    gap = np.min(np.linalg.norm(pushed[:, None, :2] - arc[None, :, :], axis=2), axis=1)
+    assert gap.max() < 0.003, gap.max()
+    assert np.linalg.norm(pushed[:, :2] - arc[60], axis=1).min() <= 1e-3
