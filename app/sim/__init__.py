@@ -1,0 +1,1 @@
+"""The simulated cell: cell and camera config, pybullet world, rendering, ground truth."""

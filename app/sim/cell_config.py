@@ -1,0 +1,304 @@
+"""Typed, validated simulated-cell configuration, loaded from ``robot_config/cell.yaml``.
+
+The file describes the pybullet world: the table and the cable workspace on it, the hubs and
+their plugs, the cables (size, links, mass, friction, damping, bending stiffness), the
+foreground objects, the background clutter, the physics settings and the render's lighting.
+Every key is required; unknown, missing, mistyped and out-of-range keys are refused with a
+one-line :class:`CellConfigError` naming the file and the key. :func:`build_config` is the
+same strict loader for any of these frozen dataclasses (the camera file uses it too).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from app.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "robot_config"
+DEFAULT_CELL_CONFIG = CONFIG_DIR / "cell.yaml"
+
+RGB = tuple[float, float, float]
+T = TypeVar("T")
+
+
+class CellConfigError(ConfigError):
+    """The cell configuration file is missing, malformed, or holds an invalid value."""
+
+
+def bounds(lo: float, hi: float) -> dict[str, tuple[float, float]]:
+    """Field metadata: the value (or every number in it) lies in the closed range [lo, hi]."""
+    return {"range": (lo, hi)}
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """The table box; its top is the plane the cables lie on."""
+
+    surface_z_m: float = field(metadata=bounds(-1.0, 2.0))
+    centre_x_m: float = field(metadata=bounds(-2.0, 2.0))
+    centre_y_m: float = field(metadata=bounds(-2.0, 2.0))
+    size_x_m: float = field(metadata=bounds(0.05, 5.0))
+    size_y_m: float = field(metadata=bounds(0.05, 5.0))
+    thickness_m: float = field(metadata=bounds(0.005, 0.5))
+    colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+    lateral_friction: float = field(metadata=bounds(0.0, 5.0))
+
+
+@dataclass(frozen=True)
+class WorkspaceConfig:
+    """The cable workspace rectangle on the table, world frame."""
+
+    x_min_m: float = field(metadata=bounds(-2.0, 2.0))
+    x_max_m: float = field(metadata=bounds(-2.0, 2.0))
+    y_min_m: float = field(metadata=bounds(-2.0, 2.0))
+    y_max_m: float = field(metadata=bounds(-2.0, 2.0))
+
+    @property
+    def centre_xy(self) -> tuple[float, float]:
+        """The workspace centre on the table."""
+        return 0.5 * (self.x_min_m + self.x_max_m), 0.5 * (self.y_min_m + self.y_max_m)
+
+
+@dataclass(frozen=True)
+class HubConfig:
+    """Hubs (black boxes fixed to the table) and the plug at each connector."""
+
+    along_m: float = field(metadata=bounds(0.01, 0.3))
+    across_m: float = field(metadata=bounds(0.01, 0.3))
+    height_m: float = field(metadata=bounds(0.005, 0.3))
+    colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+    four_hubs_from_cables: int = field(metadata=bounds(2, 20))
+    plug_length_m: float = field(metadata=bounds(0.001, 0.1))
+    plug_width_m: float = field(metadata=bounds(0.001, 0.05))
+    plug_height_m: float = field(metadata=bounds(0.001, 0.05))
+    plug_colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class CableConfig:
+    """One cable: a chain of capsules joined point to point, with a soft bending stiffness."""
+
+    length_m: float = field(metadata=bounds(0.2, 5.0))
+    diameter_m: float = field(metadata=bounds(0.001, 0.02))
+    link_length_m: float = field(metadata=bounds(0.002, 0.05))
+    mass_per_m_kg: float = field(metadata=bounds(0.001, 1.0))
+    lateral_friction: float = field(metadata=bounds(0.0, 5.0))
+    rolling_friction: float = field(metadata=bounds(0.0, 0.1))
+    spinning_friction: float = field(metadata=bounds(0.0, 0.1))
+    linear_damping: float = field(metadata=bounds(0.0, 1.0))
+    angular_damping: float = field(metadata=bounds(0.0, 1.0))
+    bend_max_force_n: float = field(metadata=bounds(0.0, 10.0))
+    bend_erp: float = field(metadata=bounds(0.0, 1.0))
+    lay_gap_m: float = field(metadata=bounds(0.0, 0.005))
+    colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+
+    @property
+    def radius_m(self) -> float:
+        """Half the diameter."""
+        return 0.5 * self.diameter_m
+
+
+@dataclass(frozen=True)
+class ObjectConfig:
+    """Foreground objects (boxes and cylinders) dropped on the cables."""
+
+    count_min: int = field(metadata=bounds(0, 10))
+    count_max: int = field(metadata=bounds(0, 10))
+    size_min_m: float = field(metadata=bounds(0.005, 0.3))
+    size_max_m: float = field(metadata=bounds(0.005, 0.3))
+    height_min_m: float = field(metadata=bounds(0.005, 0.3))
+    height_max_m: float = field(metadata=bounds(0.005, 0.3))
+    mass_kg: float = field(metadata=bounds(0.001, 5.0))
+    lateral_friction: float = field(metadata=bounds(0.0, 5.0))
+    cylinder_share: float = field(metadata=bounds(0.0, 1.0))
+    drop_height_m: float = field(metadata=bounds(0.0, 0.1))
+    clearance_m: float = field(metadata=bounds(0.0, 0.5))
+    colours_rgb: tuple[RGB, ...] = field(metadata=bounds(0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class BackgroundConfig:
+    """Background clutter: a texture on the table."""
+
+    texture_strength: float = field(metadata=bounds(0.0, 100.0))
+    blotch_size_m: float = field(metadata=bounds(0.001, 0.5))
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Physics settings."""
+
+    timestep_s: float = field(metadata=bounds(0.0005, 0.02))
+    solver_iterations: int = field(metadata=bounds(1, 500))
+    gravity_m_s2: float = field(metadata=bounds(0.0, 20.0))
+    settle_time_s: float = field(metadata=bounds(0.0, 10.0))
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """Lighting and sensor noise of the rendered image."""
+
+    light_direction: tuple[float, float, float] = field(metadata=bounds(-10.0, 10.0))
+    ambient: float = field(metadata=bounds(0.0, 1.0))
+    diffuse: float = field(metadata=bounds(0.0, 1.0))
+    specular: float = field(metadata=bounds(0.0, 1.0))
+    cable_rim_brightness: float = field(metadata=bounds(0.0, 1.0))
+    cable_top_brightness: float = field(metadata=bounds(0.0, 1.0))
+    noise_sigma: float = field(metadata=bounds(0.0, 20.0))
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The optional YuMi in the world, parked out of the camera's view."""
+
+    urdf_file: str
+    """Relative to the cell file."""
+    park_right_rad: tuple[float, float, float, float, float, float, float] = field(
+        metadata=bounds(-6.3, 6.3)
+    )
+    """Parked joints of the right arm, controller numbering (joint_1 .. joint_7)."""
+    park_left_rad: tuple[float, float, float, float, float, float, float] = field(
+        metadata=bounds(-6.3, 6.3)
+    )
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    """The whole simulated cell."""
+
+    table: TableConfig
+    workspace: WorkspaceConfig
+    hubs: HubConfig
+    cable: CableConfig
+    objects: ObjectConfig
+    background: BackgroundConfig
+    simulation: SimulationConfig
+    render: RenderConfig
+    robot: RobotConfig
+    source_dir: Path = field(default=CONFIG_DIR, compare=False)
+    """Folder of the file the config came from (relative paths in it start there)."""
+
+
+def read_yaml(path: Path, error: type[ConfigError]) -> Any:
+    """The decoded YAML document at ``path``, or ``error`` with a one-line reason."""
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise error(f"{path}: cannot read the file ({exc.strerror})") from exc
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
+
+
+def _number(value: Any, kind: type, key: str, source: str, error: type[ConfigError]) -> Any:
+    """``value`` as an int or float, refusing booleans, strings and (for ints) fractions."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise error(f"{source}: '{key}' must be a number, got {value!r}")
+    if kind is int:
+        if not isinstance(value, int):
+            raise error(f"{source}: '{key}' must be an integer, got {value!r}")
+        return value
+    return float(value)
+
+
+def _value(hint: Any, value: Any, key: str, source: str, error: type[ConfigError]) -> Any:
+    """Convert one YAML value to the field's type: a number, a string or a (nested) tuple."""
+    if hint is str:
+        if not isinstance(value, str) or not value:
+            raise error(f"{source}: '{key}' must be a non-empty string, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(hint):
+        return build_config(hint, value, source, error, prefix=f"{key}.")
+    if typing.get_origin(hint) is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, list):
+            raise error(f"{source}: '{key}' must be a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            if not value:
+                raise error(f"{source}: '{key}' must not be empty")
+            items = [(args[0], v) for v in value]
+        else:
+            if len(value) != len(args):
+                raise error(f"{source}: '{key}' must hold {len(args)} values, got {len(value)}")
+            items = list(zip(args, value, strict=True))
+        return tuple(_value(h, v, f"{key}[{i}]", source, error) for i, (h, v) in enumerate(items))
+    return _number(value, hint, key, source, error)
+
+
+def _numbers(value: Any) -> list[float]:
+    """Every number inside a (nested) tuple value."""
+    if isinstance(value, tuple):
+        return [x for v in value for x in _numbers(v)]
+    return [value]
+
+
+def build_config(
+    cls: type[T], data: Any, source: str, error: type[ConfigError], prefix: str = ""
+) -> T:
+    """Build the frozen dataclass ``cls`` from a decoded YAML mapping, strictly.
+
+    Every field without a default is required; unknown keys, wrong types and values outside
+    a field's ``range`` metadata raise ``error`` naming ``source`` and the dotted key.
+    """
+    if not isinstance(data, dict):
+        what = prefix.rstrip(".") or "the top level"
+        raise error(f"{source}: '{what}' must be a mapping of keys to values")
+    hints = typing.get_type_hints(cls)
+    # fields with a default (``CellConfig.source_dir``) are not read from the file
+    fields = [f for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING]
+    names = [f.name for f in fields]
+    unknown = sorted(set(map(str, data)) - set(names))
+    if unknown:
+        raise error(f"{source}: unknown key '{prefix}{unknown[0]}' (allowed: {', '.join(names)})")
+    kwargs = {}
+    for f in fields:
+        key = f"{prefix}{f.name}"
+        if f.name not in data:
+            raise error(f"{source}: missing key '{key}'")
+        value = _value(hints[f.name], data[f.name], key, source, error)
+        if "range" in f.metadata:
+            lo, hi = f.metadata["range"]
+            bad = [x for x in _numbers(value) if not lo <= x <= hi]
+            if bad:
+                raise error(f"{source}: '{key}' = {bad[0]} is outside [{lo}, {hi}]")
+        kwargs[f.name] = value
+    return cls(**kwargs)
+
+
+def _check(cfg: CellConfig, source: str) -> None:
+    """Checks between values: boxes with min < max, a workspace on the table, min <= max."""
+    ws, tb, ob = cfg.workspace, cfg.table, cfg.objects
+    if ws.x_min_m >= ws.x_max_m or ws.y_min_m >= ws.y_max_m:
+        raise CellConfigError(f"{source}: 'workspace' needs x_min_m < x_max_m, y_min_m < y_max_m")
+    if (
+        ws.x_min_m < tb.centre_x_m - tb.size_x_m / 2
+        or ws.x_max_m > tb.centre_x_m + tb.size_x_m / 2
+        or ws.y_min_m < tb.centre_y_m - tb.size_y_m / 2
+        or ws.y_max_m > tb.centre_y_m + tb.size_y_m / 2
+    ):
+        raise CellConfigError(f"{source}: 'workspace' must lie on the table")
+    for lo, hi in (("count_min", "count_max"), ("size_min_m", "size_max_m")):
+        if getattr(ob, lo) > getattr(ob, hi):
+            raise CellConfigError(f"{source}: 'objects.{lo}' must be <= 'objects.{hi}'")
+    if ob.height_min_m > ob.height_max_m:
+        raise CellConfigError(f"{source}: 'objects.height_min_m' must be <= 'height_max_m'")
+    if cfg.cable.link_length_m < 2.0 * cfg.cable.diameter_m:
+        raise CellConfigError(f"{source}: 'cable.link_length_m' must be >= 2 cable diameters")
+
+
+def load_cell_config(path: str | Path | None = None) -> CellConfig:
+    """Load and validate a cell file (default ``robot_config/cell.yaml``).
+
+    Raises:
+        CellConfigError: the file is missing, not YAML, or a key is missing, unknown,
+            mistyped or out of range.
+    """
+    p = Path(path) if path is not None else DEFAULT_CELL_CONFIG
+    cfg = build_config(CellConfig, read_yaml(p, CellConfigError), str(p), CellConfigError)
+    _check(cfg, str(p))
+    return dataclasses.replace(cfg, source_dir=p.resolve().parent)

@@ -1,0 +1,183 @@
+"""Random simulated scenes: a tier's cable layout laid in the pybullet cell, settled, rendered.
+
+The cable layout (hubs, connectors, centrelines with the tier's crossing statistics) comes
+from the synthetic generator :mod:`app.scenes.synthetic`, drawn for an image with the
+workspace's aspect ratio and mapped onto the workspace in metres, scaled so that the
+generator's nominal cable (180 cm) has the configured cable length. The map keeps the
+picture's orientation: the generator's image top is the table's far side (+x), its right the
+robot's right (-y), as the overhead camera sees it. Each cable's chain is as long as its
+centreline (0.62-1.02 of the nominal length). Foreground objects are dropped on random
+points of the cables; "background" clutter textures the table.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.scenes import synthetic
+from app.sim.camera import Camera, CameraConfig
+from app.sim.cell_config import CellConfig
+from app.sim.ground_truth import scene_ground_truth
+from app.sim.scene_render import render
+from app.sim.world import Hub, ObjectSpec, SimWorld, WorldError
+
+logger = logging.getLogger(__name__)
+
+CLUTTER = ("none", "foreground", "background")
+_LAYOUT_WIDTH_PX = 1920
+"""Width of the generator's image the layout is drawn in (it scales with the image)."""
+_OBJECT_TRIES = 200
+_OBJECT_ARC_RANGE = (0.15, 0.85)
+"""Objects are dropped on this stretch of a cable (as shares of its length)."""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Hub centres and cable centrelines on the table, world frame, metres."""
+
+    hubs: tuple[Hub, ...]
+    centrelines_xy: tuple[np.ndarray, ...]
+    spec: synthetic.SceneSpec
+
+
+def layout_spec(tier: int, cell: CellConfig, n_cables: int | None = None) -> synthetic.SceneSpec:
+    """The generator's spec of a tier, in an image with the workspace's aspect ratio.
+
+    ``n_cables`` overrides the tier's count (the stress tier: 6 or 8 cables, with four hubs
+    from ``hubs.four_hubs_from_cables`` on, crossings and overlaps scaled from tier 4).
+    """
+    ws = cell.workspace
+    aspect = (ws.x_max_m - ws.x_min_m) / (ws.y_max_m - ws.y_min_m)
+    height = round(_LAYOUT_WIDTH_PX * aspect)
+    if n_cables is None:
+        return synthetic.tier_spec(tier, width=_LAYOUT_WIDTH_PX, height=height)
+    base = synthetic.tier_spec(4)
+    return synthetic.tier_spec(
+        tier,
+        width=_LAYOUT_WIDTH_PX,
+        height=height,
+        n_cables=n_cables,
+        n_hubs=4 if n_cables >= cell.hubs.four_hubs_from_cables else 2,
+        crossings_target=round(base.crossings_target * n_cables / base.n_cables),
+        tangential_target=round(base.tangential_target * n_cables / base.n_cables),
+    )
+
+
+def draw_layout(spec: synthetic.SceneSpec, cell: CellConfig, rng: np.random.Generator) -> Layout:
+    """Draw hubs and centrelines with the generator and map them onto the table."""
+    lay = synthetic._layout(spec, rng)
+    dense, _ = synthetic._generate_cables(spec, lay, rng)
+    scale = cell.cable.length_m / (synthetic.CABLE_LENGTH_CM * spec.px_per_cm)
+    cx, cy = cell.workspace.centre_xy
+    u0, v0 = (spec.width - 1) / 2, (spec.height - 1) / 2
+
+    def to_world(uv: np.ndarray) -> np.ndarray:
+        uv = np.atleast_2d(uv)
+        return np.column_stack([cx - (uv[:, 1] - v0) * scale, cy - (uv[:, 0] - u0) * scale])
+
+    across = cell.hubs.across_m
+    hubs = []
+    for x0, y0, x1, y1 in lay.hubs:
+        left = x0 + x1 < spec.width
+        inner = to_world(np.array([x1 + 1.0 if left else x0 - 1.0, 0.5 * (y0 + y1)]))[0]
+        hubs.append(Hub(float(inner[0]), float(inner[1] + (across / 2 if left else -across / 2))))
+    return Layout(tuple(hubs), tuple(to_world(d) for d in dense), spec)
+
+
+def _object_specs(world: SimWorld, layout: Layout, rng: np.random.Generator) -> list[ObjectSpec]:
+    """Foreground objects on random points of the settled cables, clear of hubs and each other."""
+    ob = world.cell.objects
+    count = int(rng.integers(ob.count_min, ob.count_max + 1))
+    cables = world.all_cable_points()
+    hubs = np.array([[h.x_m, h.y_m] for h in layout.hubs])
+    specs: list[ObjectSpec] = []
+    for _ in range(_OBJECT_TRIES):
+        if len(specs) == count:
+            break
+        pts = cables[int(rng.integers(len(cables)))]
+        k = int(rng.uniform(*_OBJECT_ARC_RANGE) * (len(pts) - 1))
+        xy = pts[k, :2]
+        taken = np.array([[s.x_m, s.y_m] for s in specs]).reshape(-1, 2)
+        if np.any(np.hypot(*(np.vstack([hubs, taken]) - xy).T) < ob.clearance_m):
+            continue
+        kind = "cylinder" if rng.random() < ob.cylinder_share else "box"
+        sx = float(rng.uniform(ob.size_min_m, ob.size_max_m))
+        sy = sx if kind == "cylinder" else float(rng.uniform(ob.size_min_m, ob.size_max_m))
+        specs.append(
+            ObjectSpec(
+                kind=kind,
+                x_m=float(xy[0]),
+                y_m=float(xy[1]),
+                yaw_rad=float(rng.uniform(0.0, np.pi)),
+                size_xy_m=(sx, sy),
+                height_m=float(rng.uniform(ob.height_min_m, ob.height_max_m)),
+                colour_rgb=ob.colours_rgb[int(rng.integers(len(ob.colours_rgb)))],
+            )
+        )
+    if len(specs) < count:
+        logger.warning("placed %d of %d objects: no more room clear of hubs", len(specs), count)
+    return specs
+
+
+def build_world(
+    layout: Layout,
+    cell: CellConfig,
+    rng: np.random.Generator,
+    objects: bool,
+    gui: bool = False,
+    robot: bool = False,
+) -> SimWorld:
+    """Build the world of a layout, settle it, drop objects (if asked) and settle again.
+
+    ``robot``: also load the YuMi, parked out of the camera's view.
+    """
+    world = SimWorld(cell, gui=gui)
+    try:
+        if robot:
+            world.add_robot()
+        for hub in layout.hubs:
+            world.add_hub(hub)
+        world.add_cables(list(layout.centrelines_xy))
+        world.settle()
+        if objects:
+            for spec in _object_specs(world, layout, rng):
+                world.drop_object(spec)
+            world.settle()
+    except WorldError:
+        world.close()
+        raise
+    return world
+
+
+def make_sim_scene(
+    tier: int,
+    seed: int,
+    clutter: str,
+    cell_cfg: CellConfig,
+    camera_cfg: CameraConfig,
+    n_cables: int | None = None,
+    gui: bool = False,
+    robot: bool = False,
+) -> tuple[np.ndarray, dict, SimWorld]:
+    """A settled, rendered random scene: (RGB uint8 image, CONTRACTS.md §2 dict, the world).
+
+    All randomness comes from ``np.random.default_rng(seed)``. ``clutter``: ``"none"``,
+    ``"foreground"`` (objects on the cables) or ``"background"`` (a textured table). The
+    caller owns the world (``world.close()``). ``n_cables`` overrides the tier's count (see
+    :func:`layout_spec`); ``robot`` loads the parked YuMi; ``gui`` opens pybullet's window.
+    """
+    if clutter not in CLUTTER:
+        raise WorldError(f"clutter must be one of {CLUTTER}, got {clutter!r}")
+    rng = np.random.default_rng(seed)
+    spec = layout_spec(tier, cell_cfg, n_cables)
+    layout = draw_layout(spec, cell_cfg, rng)
+    world = build_world(
+        layout, cell_cfg, rng, objects=clutter == "foreground", gui=gui, robot=robot
+    )
+    camera = Camera(camera_cfg)
+    image = render(world, camera, rng, textured=clutter == "background")
+    gt = scene_ground_truth(world, camera, tier=tier, seed=seed)
+    return image, gt, world

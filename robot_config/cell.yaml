@@ -1,0 +1,121 @@
+# TRACE simulated cell: table, hubs, cables, objects and physics of the pybullet world.
+# Loaded and validated by app/sim/cell_config.py: every key is required; unknown keys, wrong
+# types and out-of-range values are refused. Lengths in metres, masses in kg, colours as RGB
+# in 0..1. World frame as robot_config/robot.yaml: x forward from the robot, y to its left,
+# z up, the robot base at the origin.
+
+table:
+  # height of the table top; must equal robot.yaml table.surface_z_m [-1..2]
+  surface_z_m: 0.20
+  # the table box: its centre in x and y, its size, its thickness [0.05..5], [0.005..0.5]
+  centre_x_m: 0.45
+  centre_y_m: 0.0
+  size_x_m: 0.80
+  size_y_m: 1.40
+  thickness_m: 0.03
+  # a dark table [0..1]
+  colour_rgb: [0.11, 0.11, 0.12]
+  lateral_friction: 0.6
+
+# The cable workspace on the table (5,500 cm^2), 0.15 m in front of the robot, centred on y = 0.
+workspace:
+  x_min_m: 0.15
+  x_max_m: 0.70
+  y_min_m: -0.50
+  y_max_m: 0.50
+
+hubs:
+  # a hub's long side (along which connectors sit) and its short side [0.01..0.3]
+  along_m: 0.08
+  across_m: 0.05
+  height_m: 0.03
+  colour_rgb: [0.03, 0.03, 0.035]
+  # layouts with at least this many cables get four hubs (two per side), others two [2..20]
+  four_hubs_from_cables: 6
+  # a plug at every connector, reaching from the hub's inner edge into the workspace
+  plug_length_m: 0.015
+  plug_width_m: 0.009
+  plug_height_m: 0.007
+  plug_colour_rgb: [0.72, 0.72, 0.72]
+
+cable:
+  # nominal length: the layout is scaled so that the generator's nominal cable has it [0.2..5]
+  length_m: 1.8
+  diameter_m: 0.004
+  # capsule links, about this long (each cable's links are made equal) [0.002..0.05]
+  link_length_m: 0.012
+  mass_per_m_kg: 0.05
+  lateral_friction: 0.8
+  # rolling and spinning friction keep round links from rolling away [0..0.1]
+  rolling_friction: 0.0001
+  spinning_friction: 0.0001
+  linear_damping: 0.5
+  angular_damping: 0.9
+  # bending stiffness: a soft point-to-point constraint from each link's centre to the centre
+  # of the link two further on, holding the laid-out bend up to this force (0 = limp) [0..10]
+  bend_max_force_n: 0.02
+  # error reduction of those constraints: how fast a bend is pulled back [0..1]
+  bend_erp: 0.05
+  # vertical gap left under each link when laid, and between crossing cables [0..0.005]
+  lay_gap_m: 0.0002
+  # white cables
+  colour_rgb: [0.93, 0.93, 0.92]
+
+objects:
+  # foreground objects, when the scene is cluttered: how many [0..10]
+  count_min: 3
+  count_max: 4
+  # footprint size (box sides, cylinder diameter) and height, drawn uniformly [0.005..0.3]
+  size_min_m: 0.03
+  size_max_m: 0.07
+  height_min_m: 0.015
+  height_max_m: 0.04
+  mass_kg: 0.04
+  lateral_friction: 0.7
+  # share of the objects that are cylinders, the rest are boxes [0..1]
+  cylinder_share: 0.4
+  # dropped from this high above the cable they lie on [0..0.1]
+  drop_height_m: 0.01
+  # an object's centre stays this far from the hubs and from other objects [0..0.5]
+  clearance_m: 0.09
+  # soft colours, one drawn per object [0..1]
+  colours_rgb:
+    - [0.85, 0.55, 0.50]
+    - [0.55, 0.70, 0.85]
+    - [0.60, 0.80, 0.60]
+    - [0.85, 0.78, 0.50]
+    - [0.75, 0.62, 0.82]
+
+background:
+  # "background" clutter: table texture amplitude, grey levels [0..100]
+  texture_strength: 18.0
+  # size of the texture's blotches [0.001..0.5]
+  blotch_size_m: 0.04
+
+simulation:
+  # fixed time step and solver iterations [0.0005..0.02], [1..500]
+  timestep_s: 0.004
+  solver_iterations: 50
+  gravity_m_s2: 9.81
+  # simulated time to settle the cables, and again after the objects are dropped [0..10]
+  settle_time_s: 1.0
+
+render:
+  # light direction (towards the light, world frame), and the tiny renderer's coefficients
+  light_direction: [0.3, 0.4, 1.0]
+  ambient: 0.55
+  diffuse: 0.45
+  specular: 0.05
+  # cable tube shading: brightness at the rim and at the top, relative to its colour [0..1]
+  cable_rim_brightness: 0.55
+  cable_top_brightness: 1.0
+  # sensor noise, grey levels [0..20]
+  noise_sigma: 1.5
+
+robot:
+  # the YuMi, loaded into the world only when asked (relative to this file)
+  urdf_file: yumi.urdf
+  # parked out of the camera's view: arms raised and folded back (controller numbering
+  # joint_1 .. joint_7, within the URDF's limits; the left arm mirrors the right)
+  park_right_rad: [0.0, -2.2, 0.5, 0.0, 0.5, 0.0, 0.0]
+  park_left_rad: [0.0, -2.2, 0.5, 0.0, 0.5, 0.0, 0.0]
