@@ -140,26 +140,66 @@ def cmd_score(args: argparse.Namespace) -> int:
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
-    """Render a synthetic test scene and its ground truth."""
+    """Render a test scene and its ground truth: in the simulated cell, or synthetic."""
+    from app.output.ground_truth_overlay import draw_ground_truth
+
+    if args.renderer == "sim":
+        image, gt = _sim_scene(args)
+    else:
+        image, gt = _synthetic_scene(args)
+    out = _out_dir(args.out, REPO_ROOT / "runs" / "scenes")
+    stem = f"{args.renderer}_tier{args.tier}_seed{args.seed}"
+    image_path = out / f"{stem}.{args.format}"
+    quality = [cv2.IMWRITE_JPEG_QUALITY, 92] if args.format == "jpg" else []
+    cv2.imwrite(str(image_path), cv2.cvtColor(image, cv2.COLOR_RGB2BGR), quality)
+    (out / f"{stem}.json").write_text(json.dumps(gt) + "\n", "utf-8")
+    check = draw_ground_truth(image, gt)
+    cv2.imwrite(str(out / f"{stem}_truth.png"), cv2.cvtColor(check, cv2.COLOR_RGB2BGR))
+    sys.stdout.write(
+        f"{args.renderer} tier {args.tier} seed {args.seed}: {len(gt['cables'])} cables, "
+        f"{gt['crossings']} crossings ({gt['tangential_crossings']} tangential), "
+        f"{len(gt.get('objects', []))} objects\n"
+        f"wrote {image_path}, {out / (stem + '.json')} and {out / (stem + '_truth.png')}\n"
+    )
+    return 0
+
+
+def _synthetic_scene(args: argparse.Namespace) -> tuple:
     from app.scenes.synthetic import render_scene, tier_spec
 
+    if args.clutter != "none":
+        raise TraceError("--clutter needs the simulated cell (--renderer sim)")
     spec = tier_spec(args.tier, width=args.width, height=args.height, curve_style=args.style)
     if args.polarity:
         import dataclasses
 
         spec = dataclasses.replace(spec, polarity=args.polarity)
     scene = render_scene(spec, seed=args.seed)
-    out = _out_dir(args.out, REPO_ROOT / "runs" / "scenes")
-    stem = f"tier{args.tier}_seed{args.seed}"
-    image_path = out / f"{stem}.{args.format}"
-    cv2.imwrite(
-        str(image_path),
-        cv2.cvtColor(scene.image, cv2.COLOR_RGB2BGR),
-        [cv2.IMWRITE_JPEG_QUALITY, 92],
+    return scene.image, scene.ground_truth
+
+
+def _sim_scene(args: argparse.Namespace) -> tuple:
+    from app.sim.camera import Camera, load_camera_config
+    from app.sim.cell_config import load_cell_config
+    from app.sim.sim_scene import make_sim_scene
+
+    if args.polarity or args.style != "smooth":
+        raise TraceError("--polarity and --style are options of the synthetic renderer")
+    camera_cfg = load_camera_config()
+    size = camera_cfg.image
+    if (args.width, args.height) != (size.width_px, size.height_px):
+        factor = args.width / size.width_px
+        if abs(args.height - size.height_px * factor) > 0.5:
+            raise TraceError(
+                f"the cell camera renders {size.width_px}x{size.height_px} or that scaled; "
+                f"{args.width}x{args.height} has another shape"
+            )
+        camera_cfg = Camera(camera_cfg).scaled(factor).cfg
+    image, gt, world = make_sim_scene(
+        args.tier, args.seed, args.clutter, load_cell_config(), camera_cfg
     )
-    (out / f"{stem}.json").write_text(json.dumps(scene.ground_truth) + "\n", "utf-8")
-    sys.stdout.write(f"wrote {image_path} and {out / (stem + '.json')}\n")
-    return 0
+    world.close()
+    return image, gt
 
 
 def cmd_bench_perception(args: argparse.Namespace) -> int:
@@ -254,17 +294,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the full score as JSON")
     p.set_defaults(func=cmd_score)
 
-    p = sub.add_parser("scene", help="render a synthetic test scene with ground truth")
+    p = sub.add_parser("scene", help="render a test scene with its ground truth")
+    p.add_argument(
+        "--renderer",
+        choices=("sim", "synthetic"),
+        default="sim",
+        help="the simulated cell (pybullet, default) or the fast synthetic drawing",
+    )
     p.add_argument("--tier", type=int, choices=(1, 2, 3, 4), default=3)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--clutter",
+        choices=("none", "foreground", "background"),
+        default="none",
+        help="objects on the cables, or a textured table (simulated cell only)",
+    )
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
-    p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"))
+    p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"), help="synthetic only")
     p.add_argument(
         "--style",
         choices=("smooth", "wild"),
         default="smooth",
-        help="smooth cables, or wild ones (tight hairpins and teardrops)",
+        help="synthetic only: smooth cables, or wild ones (tight hairpins and teardrops)",
     )
     p.add_argument("--format", choices=("png", "jpg"), default="png")
     p.add_argument("--out", help="output folder (default: runs/scenes)")

@@ -622,3 +622,35 @@ def test_bench_robot_refuses_a_bad_count_in_one_line(capsys: pytest.CaptureFixtu
     assert main(["bench-robot", "--n", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--n" in err
+
+
+def test_scene_in_the_simulated_cell_writes_image_truth_and_check_picture(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from app.evaluation.ground_truth import load_ground_truth
+
+    assert main(["scene", "--tier", "1", "--seed", "3", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "sim tier 1 seed 3: 2 cables" in out
+    image = cv2.imread(str(tmp_path / "sim_tier1_seed3.png"))
+    truth = cv2.imread(str(tmp_path / "sim_tier1_seed3_truth.png"))
+    assert image is not None and image.shape == (1080, 1920, 3) and truth.shape == image.shape
+    gt = load_ground_truth(tmp_path / "sim_tier1_seed3.json")
+    assert len(gt.cables) == 2 and gt.tier == 1
+    # The check picture differs from the image along the true paths (they are drawn on it).
+    diff = np.abs(truth.astype(int) - image.astype(int)).sum(axis=2)
+    x, y = np.round(gt.cables[0].path[len(gt.cables[0].path) // 2]).astype(int)
+    assert diff[y, x] > 0
+
+
+def test_scene_synthetic_renderer_and_its_option_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["scene", "--renderer", "synthetic", "--tier", "2", "--seed", "1", "--out"]
+    assert main([*args, str(tmp_path)]) == 0
+    assert (tmp_path / "synthetic_tier2_seed1.json").is_file()
+    capsys.readouterr()
+    assert main(["scene", "--renderer", "synthetic", "--clutter", "foreground"]) == 2
+    assert main(["scene", "--width", "1000", "--height", "1000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("error: ") for line in err)

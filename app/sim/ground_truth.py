@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pybullet as p
 
 from app.scenes.synthetic import count_crossings
 from app.sim.camera import Camera
+from app.sim.pybullet_quiet import p
 from app.sim.world import SimObject, SimWorld, resample, smooth_centreline
 
 PATH_STEP_PX = 1.9

@@ -18,10 +18,10 @@ import time
 
 import cv2
 import numpy as np
-import pybullet as p
 from scipy.spatial import cKDTree
 
 from app.sim.camera import Camera
+from app.sim.pybullet_quiet import p
 from app.sim.world import SimWorld, smooth_centreline
 
 logger = logging.getLogger(__name__)

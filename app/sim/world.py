@@ -20,12 +20,12 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from app.errors import TraceError
 from app.sim.cell_config import RGB, CellConfig
+from app.sim.pybullet_quiet import p
 
 logger = logging.getLogger(__name__)
 
