@@ -216,6 +216,8 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         config_path=args.config,
         samples_dir=args.samples,
         out_dir=Path(args.out) if args.out else None,
+        renderer=args.renderer,
+        clutter=args.clutter,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -335,6 +337,18 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("smooth", "wild"),
         default="smooth",
         help="generated cables: smooth, or wild (tight hairpins and teardrops)",
+    )
+    p.add_argument(
+        "--renderer",
+        choices=("synthetic", "sim"),
+        default="synthetic",
+        help="the fast synthetic drawings (default) or scenes from the simulated cell",
+    )
+    p.add_argument(
+        "--clutter",
+        choices=("none", "foreground", "background"),
+        default="none",
+        help="simulated cell only: objects on the cables, or a textured table",
     )
     p.add_argument("--config", help="a perception YAML overriding the default")
     p.add_argument("--samples", help="also score the scenes (image + JSON pairs) in this folder")

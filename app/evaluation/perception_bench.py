@@ -90,6 +90,25 @@ def connectors_match(gt: SceneGroundTruth, result: PerceptionResult) -> bool:
     return bool((d.min(axis=1) <= r).all() and (d.min(axis=0) <= r).all())
 
 
+def _synthetic_scene(tier: int, seed: int, width: int, height: int, style: str):
+    from app.scenes.synthetic import render_scene, tier_spec
+
+    scene = render_scene(tier_spec(tier, width=width, height=height, curve_style=style), seed)
+    return scene.image, scene.ground_truth
+
+
+def _sim_scene(tier: int, seed: int, clutter: str):
+    from app.sim.camera import load_camera_config
+    from app.sim.cell_config import load_cell_config
+    from app.sim.sim_scene import make_sim_scene
+
+    image, truth, world = make_sim_scene(
+        tier, seed, clutter, load_cell_config(), load_camera_config()
+    )
+    world.close()
+    return image, truth
+
+
 def _progress(done: int, total: int, label: str) -> None:
     if not sys.stderr.isatty():
         return
@@ -137,9 +156,18 @@ def run_perception_bench(
     samples_dir: str | None = None,
     out_dir: Path | None = None,
     cfg: PerceptionConfig | None = None,
+    renderer: str = "synthetic",
+    clutter: str = "none",
 ) -> str:
-    """Run the benchmark; return the printed table (and write JSON to ``out_dir``)."""
-    from app.scenes.synthetic import render_scene, tier_spec
+    """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
+
+    ``renderer``: ``"synthetic"`` (the OpenCV drawings, fast) or ``"sim"`` (scenes settled and
+    rendered in the simulated cell at its camera's size, with ``clutter``; ``width``,
+    ``height`` and ``curve_style`` are the synthetic renderer's)."""
+    if renderer not in ("synthetic", "sim"):
+        raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
+    if renderer == "synthetic" and clutter != "none":
+        raise TraceError("clutter needs the simulated cell (renderer sim)")
 
     if samples_dir and not Path(samples_dir).is_dir():
         raise TraceError(f"{samples_dir}: no such folder")
@@ -149,13 +177,18 @@ def run_perception_bench(
     done = 0
     started = time.perf_counter()
     for tier in tiers:
-        row = RowStats(name=f"tier {tier} ({width}x{height}, {curve_style})")
+        if renderer == "sim":
+            row = RowStats(name=f"tier {tier} (simulated cell, clutter {clutter})")
+        else:
+            row = RowStats(name=f"tier {tier} ({width}x{height}, {curve_style})")
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
-            spec = tier_spec(tier, width=width, height=height, curve_style=curve_style)
-            scene = render_scene(spec, seed=scene_seed)
-            gt = SceneGroundTruth.from_dict(scene.ground_truth, source=f"tier{tier}/{scene_seed}")
-            pct = row.add(gt, perceive(scene.image, cfg))
+            if renderer == "sim":
+                image, truth = _sim_scene(tier, scene_seed, clutter)
+            else:
+                image, truth = _synthetic_scene(tier, scene_seed, width, height, curve_style)
+            gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
+            pct = row.add(gt, perceive(image, cfg))
             logger.info("tier %d seed %d: %.1f%%", tier, scene_seed, pct)
             done += 1
             _progress(done, total, "bench")

@@ -37,3 +37,15 @@ def test_bench_wild_style_and_a_missing_samples_folder(tmp_path):
             height=360,
             samples_dir=str(tmp_path / "nowhere"),
         )
+
+
+def test_bench_on_a_simulated_cell_scene():
+    table = run_perception_bench(tiers=[1], per_tier=1, seed=5, renderer="sim")
+    (row,) = [line for line in table.splitlines() if line.startswith("| tier")]
+    assert "simulated cell, clutter none" in row
+    percent = float(row.split("|")[3].split("±")[0])
+    assert 0.0 <= percent <= 100.0
+    with pytest.raises(TraceError, match="clutter"):
+        run_perception_bench(tiers=[1], per_tier=1, seed=0, clutter="foreground")
+    with pytest.raises(TraceError, match="renderer"):
+        run_perception_bench(tiers=[1], per_tier=1, seed=0, renderer="photo")
