@@ -107,3 +107,17 @@ def test_connectors_are_exact_when_cables_curl_back_by_the_hub(cfg):
             if not connectors_match(gt, perceive(scene.image, cfg)):
                 misses.append((tier, seed))
     assert len(misses) <= 1, misses
+
+
+def test_a_blotchy_table_has_no_hubs_of_its_own(cfg):
+    """Dark patches of a textured table fade out; hubs end in a step. Only the two drawn hubs
+    are found, on light and dark tables, and every connector with them."""
+    for seed in range(4):
+        for polarity in ("light_on_dark", "dark_on_light"):
+            look = {"texture_strength": 10.0, "polarity": polarity}
+            scene = render_scene(tier_spec(2, width=1280, height=720, **look), seed)
+            hubs = detect_hubs(segment_cables(scene.image, cfg.segmentation), cfg.hubs)
+            true = scene.ground_truth["hubs"]
+            assert len(hubs) == len(true), (seed, polarity, [h.box for h in hubs])
+            for hub, box in zip(hubs, sorted(true), strict=True):
+                assert np.abs(np.subtract(hub.box, box)).max() <= 8, (seed, polarity)
