@@ -53,7 +53,7 @@ cable:
   angular_damping: 0.9
   # bending stiffness: a soft point-to-point constraint from each link's centre to the centre
   # of the link two further on, holding the laid-out bend up to this force (0 = limp) [0..10]
-  bend_max_force_n: 0.02
+  bend_max_force_n: 0.005
   # error reduction of those constraints: how fast a bend is pulled back [0..1]
   bend_erp: 0.05
   # vertical gap left under each link when laid, and between crossing cables [0..0.005]

@@ -45,7 +45,7 @@ class ClusterDilation:
         kin: YumiKinematics,
         cfg: RobotConfig,
         *,
-        push_clearance_m: float = 0.0015,
+        push_clearance_m: float = 0.0005,
         approach_clearance_m: float = 0.02,
         turn_rad: float = np.pi,
     ) -> None:

@@ -67,7 +67,7 @@ class DivergencePush:
         kin: YumiKinematics,
         cfg: RobotConfig,
         *,
-        push_clearance_m: float = 0.0015,
+        push_clearance_m: float = 0.0005,
         approach_clearance_m: float = 0.02,
         ridge_waypoint_m: float = 0.01,
     ) -> None:

@@ -26,6 +26,7 @@ BackendBuilder = Callable[..., RobotBackend]
 
 #: The module that registers each built-in kind.
 BACKEND_MODULES: dict[str, str] = {"fake": "app.backends.fake_backend"}
+BACKEND_MODULES["pybullet"] = "app.backends.pybullet_backend"
 
 _BUILDERS: dict[str, BackendBuilder] = {}
 

@@ -1,0 +1,397 @@
+"""The simulated cell as a robot backend: the YuMi of a :class:`~app.sim.world.SimWorld`.
+
+:class:`PybulletBackend` drives the robot loaded into a world (``SimWorld.add_robot``) with
+pybullet's position motors, so the arms push cables and carry objects through contacts:
+
+- A motion (:meth:`PybulletBackend.start_motion`) is followed sample by sample: before every
+  physics step the arm's seven motors get the trajectory's position and velocity at the end of
+  that step, interpolated linearly between its samples (trajectories are sampled at the
+  control period, the physics runs at ``cell.yaml``'s time step; the two need not match).
+  Trajectories are in chain order (joints 1, 2, 7, 3, 4, 5, 6, as the kinematics); the motors
+  are found by joint name, so the URDF's order in pybullet does not matter.
+- The motion ends SUCCESS once the trajectory's time is over and every joint is within
+  ``goal_tolerance_rad`` of the goal (kept below the safety gate's start tolerance, so that the
+  next motion, planned from this goal, passes the gate). It ends EXECUTION_FAILURE when a joint
+  lags its target by more than ``lag_limit_rad`` (the arm is blocked) or has not reached the
+  goal ``settle_limit_s`` after the end; the arm then holds where it is.
+- :meth:`PybulletBackend.cancel` holds the measured pose. Nothing moves but in
+  :meth:`PybulletBackend.step` (and in the blocking :meth:`PybulletBackend.set_gripper`),
+  which advances the physics on the world's clock (:meth:`PybulletBackend.now_s`).
+- Grippers: pybullet ignores the URDF's ``<mimic>``, so both finger joints get the same target;
+  the fingers move no faster than the real gripper's 25 mm/s.
+  A gripper command ends SUCCESS when the fingers reach the opening or stall (on an object they
+  grasp); it is refused while an arm moves.
+- :meth:`PybulletBackend.capture_image` parks the arms for the picture itself: it resets both
+  arms' joints to ``cell.yaml``'s parked posture (out of the camera's view), renders with
+  :func:`app.sim.scene_render.render` and resets the joints (positions and velocities) back,
+  without a physics step in between, so that the world's dynamics never see the parked arms.
+  Callers need not move the arms out of view first, and the skills' home posture stays in
+  the workspace where the gate wants it.
+
+The factory builds it as ``make_backend("pybullet", kin=..., cfg=..., world=..., camera=...)``;
+:mod:`app.backends.sim_bench` measures its speed.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping
+
+import numpy as np
+
+from app.backends.backend import (
+    BackendError,
+    ExecutionStatus,
+    MotionOutcome,
+    MotionStatus,
+    RobotBackend,
+)
+from app.backends.factory import register_backend
+from app.robot.kinematics import (
+    ARMS,
+    CHAIN_ORDER,
+    FINGER_RANGE_M,
+    YumiKinematics,
+    controller_to_chain,
+)
+from app.robot.robot_config import ARM_SUFFIXES, RobotConfig
+from app.robot.trajectory import JointTrajectory
+from app.sim.camera import Camera
+from app.sim.pybullet_quiet import p
+from app.sim.scene_render import render
+from app.sim.world import SimWorld
+
+log = logging.getLogger(__name__)
+
+#: Fingers that moved less than this over :data:`_STALL_WINDOW_S` have stopped (on an object).
+_STALL_MOVE_M = 5e-5
+_STALL_WINDOW_S = 0.06
+
+
+class PybulletBackend(RobotBackend):
+    """The robot of ``world`` (loaded with :meth:`SimWorld.add_robot`), seen by ``camera``.
+
+    ``joints`` (chain order, per arm) resets the arms there at the start (a teleport, before
+    any step); by default they stay where the world has them (parked). ``render_seed`` seeds
+    the sensor noise (and table texture, with ``textured``) of the captured images.
+    ``arm_gain`` and ``finger_gain`` are the motors' position gains (pybullet's constraint
+    motors, between 0 and 1); forces are limited to the URDF's joint efforts. The fingers move
+    at most ``finger_speed_m_s`` (the YuMi gripper's 25 mm/s): at pybullet's speed limit
+    they would cross a 4 mm cable within one time step and pass through it.
+    """
+
+    def __init__(
+        self,
+        world: SimWorld,
+        camera: Camera,
+        *,
+        joints: Mapping[str, np.ndarray] | None = None,
+        goal_tolerance_rad: float = 0.004,
+        lag_limit_rad: float = 0.1,
+        settle_limit_s: float = 0.5,
+        gripper_tolerance_m: float = 5e-4,
+        gripper_timeout_s: float = 2.0,
+        finger_speed_m_s: float = 0.025,
+        arm_gain: float = 0.3,
+        finger_gain: float = 0.3,
+        render_seed: int = 0,
+        textured: bool = False,
+    ) -> None:
+        if world.robot is None:
+            raise BackendError(
+                "pybullet backend: the world has no robot; load it with SimWorld.add_robot() "
+                "(or make_sim_scene(..., robot=True))"
+            )
+        self.world = world
+        self.camera = camera
+        self.goal_tolerance_rad = goal_tolerance_rad
+        self.lag_limit_rad = lag_limit_rad
+        self.settle_limit_s = settle_limit_s
+        self.gripper_tolerance_m = gripper_tolerance_m
+        self.gripper_timeout_s = gripper_timeout_s
+        self.finger_speed_m_s = finger_speed_m_s
+        self.arm_gain = arm_gain
+        self.finger_gain = finger_gain
+        self.textured = textured
+        self._rng = np.random.default_rng(render_seed)
+        self._body = world.robot
+        self._client = world.client
+        self._dt = world.cell.simulation.timestep_s
+        names = self._joint_indices()
+        self._arm_idx: dict[str, list[int]] = {}
+        self._finger_idx: dict[str, list[int]] = {}
+        for arm in ARMS:
+            sfx = ARM_SUFFIXES[arm]
+            wanted = [f"yumi_joint_{k}_{sfx}" for k in CHAIN_ORDER]
+            fingers = [f"gripper_{sfx}_joint", f"gripper_{sfx}_joint_m"]
+            missing = [n for n in (*wanted, *fingers) if n not in names]
+            if missing:
+                raise BackendError(f"pybullet backend: the robot has no joint {missing[0]}")
+            self._arm_idx[arm] = [names[n] for n in wanted]
+            self._finger_idx[arm] = [names[n] for n in fingers]
+        self._arm_force = {arm: [self._max_force(j) for j in self._arm_idx[arm]] for arm in ARMS}
+        self._finger_force = [self._max_force(j) for j in self._finger_idx["left"]]
+        rob = world.cell.robot
+        self._park = {
+            "right": controller_to_chain(rob.park_right_rad),
+            "left": controller_to_chain(rob.park_left_rad),
+        }
+        self._active: JointTrajectory | None = None
+        self._started_at = 0.0
+        self._outcome: MotionOutcome | None = None
+        self._pending_s = 0.0
+        self._closed = False
+        if joints is not None:
+            self.reset_joints(joints)
+        for arm in ARMS:
+            self._hold_arm(arm, self._measured(arm))
+            opening = self._finger_positions(arm).mean()
+            self._drive_fingers(arm, float(np.clip(opening, *FINGER_RANGE_M)))
+
+    # -- pybullet access ---------------------------------------------------------------------
+
+    def _joint_indices(self) -> dict[str, int]:
+        c, body = self._client, self._body
+        return {
+            p.getJointInfo(body, j, physicsClientId=c)[1].decode(): j
+            for j in range(p.getNumJoints(body, physicsClientId=c))
+        }
+
+    def _max_force(self, joint: int) -> float:
+        return float(p.getJointInfo(self._body, joint, physicsClientId=self._client)[10])
+
+    def _states(self, indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        states = p.getJointStates(self._body, indices, physicsClientId=self._client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _measured(self, arm: str) -> np.ndarray:
+        return self._states(self._arm_idx[arm])[0]
+
+    def _finger_positions(self, arm: str) -> np.ndarray:
+        return self._states(self._finger_idx[arm])[0]
+
+    def _drive_arm(self, arm: str, q: np.ndarray, qd: np.ndarray) -> None:
+        p.setJointMotorControlArray(
+            self._body,
+            self._arm_idx[arm],
+            p.POSITION_CONTROL,
+            targetPositions=q.tolist(),
+            targetVelocities=qd.tolist(),
+            forces=self._arm_force[arm],
+            positionGains=[self.arm_gain] * 7,
+            velocityGains=[1.0] * 7,
+            physicsClientId=self._client,
+        )
+
+    def _hold_arm(self, arm: str, q: np.ndarray) -> None:
+        self._drive_arm(arm, q, np.zeros(7))
+
+    def _drive_fingers(self, arm: str, opening_m: float) -> None:
+        for j, force in zip(self._finger_idx[arm], self._finger_force, strict=True):
+            p.setJointMotorControl2(
+                self._body,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=opening_m,
+                targetVelocity=0.0,
+                force=force,
+                positionGain=self.finger_gain,
+                velocityGain=1.0,
+                maxVelocity=self.finger_speed_m_s,
+                physicsClientId=self._client,
+            )
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise BackendError("pybullet backend: used after close()")
+
+    # -- simulation-only set-up ---------------------------------------------------------------
+
+    def reset_joints(self, joints: Mapping[str, np.ndarray]) -> None:
+        """Teleport the arms in ``joints`` (chain order) there at rest and hold them; for setting
+        a scene up (the simulator only: the real robot has nothing like it).
+
+        Raises:
+            BackendError: a motion is running, or a joint vector is not 7 finite values.
+        """
+        self._check_open()
+        if self._active is not None:
+            raise BackendError("pybullet backend: cannot reset the joints while a motion runs")
+        for arm, q in joints.items():
+            if arm not in ARMS:
+                raise BackendError(f"pybullet backend: unknown arm {arm!r}")
+            values = np.asarray(q, dtype=float)
+            if values.shape != (7,) or not np.all(np.isfinite(values)):
+                raise BackendError(f"pybullet backend: {arm} arm needs 7 finite joints, got {q}")
+            for j, v in zip(self._arm_idx[arm], values, strict=True):
+                p.resetJointState(self._body, j, float(v), 0.0, physicsClientId=self._client)
+            self._hold_arm(arm, values)
+
+    # -- RobotBackend -------------------------------------------------------------------------
+
+    def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
+        self._check_open()
+        if self._active is not None:
+            return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
+        if trajectory.arm not in ARMS:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {trajectory.arm!r}"
+            )
+        if trajectory.positions_rad.ndim != 2 or trajectory.positions_rad.shape[1] != 7:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"a trajectory needs (N, 7) positions, got {trajectory.positions_rad.shape}",
+            )
+        self._active = trajectory
+        self._started_at = self.now_s()
+        self._outcome = None
+        log.debug(
+            "pybullet backend: %s-arm motion of %.3f s", trajectory.arm, trajectory.duration_s
+        )
+        return MotionOutcome.success()
+
+    def _target(self, traj: JointTrajectory, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The trajectory's position and velocity at ``t`` after its start (its goal at rest
+        past its end)."""
+        if t >= traj.duration_s:
+            return traj.goal, np.zeros(7)
+        times = traj.times_s
+        q = np.array([np.interp(t, times, traj.positions_rad[:, k]) for k in range(7)])
+        qd = np.array([np.interp(t, times, traj.velocities_rad_s[:, k]) for k in range(7)])
+        return q, qd
+
+    def _finish(self, outcome: MotionOutcome) -> None:
+        if not outcome.ok:
+            log.warning("pybullet backend: %s", outcome.message)
+        self._active = None
+        self._outcome = outcome
+
+    def _physics_step(self) -> None:
+        """One physics step, the active motion's targets set for the end of it, and the
+        motion's progress checked after it."""
+        traj = self._active
+        if traj is not None:
+            t_next = self.now_s() + self._dt - self._started_at
+            q, qd = self._target(traj, t_next)
+            self._drive_arm(traj.arm, q, qd)
+        self.world.step(self._dt)
+        if traj is None:
+            return
+        elapsed = self.now_s() - self._started_at
+        target, _ = self._target(traj, elapsed)
+        measured = self._measured(traj.arm)
+        error = np.abs(measured - target)
+        worst = int(np.argmax(error))
+        if elapsed >= traj.duration_s and error[worst] <= self.goal_tolerance_rad:
+            self._finish(MotionOutcome.success())
+        elif error[worst] > self.lag_limit_rad:
+            self._hold_arm(traj.arm, measured)
+            self._finish(
+                MotionOutcome(
+                    ExecutionStatus.EXECUTION_FAILURE,
+                    f"the {traj.arm} arm is blocked: joint {CHAIN_ORDER[worst]} lags its "
+                    f"target by {error[worst]:.3f} rad at {elapsed:.2f} s of "
+                    f"{traj.duration_s:.2f} s",
+                )
+            )
+        elif elapsed >= traj.duration_s + self.settle_limit_s:
+            self._hold_arm(traj.arm, measured)
+            self._finish(
+                MotionOutcome(
+                    ExecutionStatus.EXECUTION_FAILURE,
+                    f"the {traj.arm} arm did not reach its goal: joint {CHAIN_ORDER[worst]} "
+                    f"is {error[worst]:.4f} rad off {self.settle_limit_s:.2f} s after the end",
+                )
+            )
+
+    def motion_status(self) -> MotionStatus:
+        return MotionStatus(self._active is not None, self._outcome)
+
+    def cancel(self) -> None:
+        if self._active is not None:
+            arm = self._active.arm
+            self._hold_arm(arm, self._measured(arm))
+            self._active = None
+            self._outcome = MotionOutcome(ExecutionStatus.CANCELLED, "cancelled on request")
+
+    def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
+        self._check_open()
+        if arm not in ARMS:
+            return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {arm!r}")
+        if self._active is not None:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"the {arm} gripper waits for the running {self._active.arm}-arm motion",
+            )
+        target = float(opening_m)
+        self._drive_fingers(arm, target)
+        window = max(1, round(_STALL_WINDOW_S / self._dt))
+        history = [self._finger_positions(arm)]
+        t0 = self.now_s()
+        while self.now_s() - t0 < self.gripper_timeout_s:
+            self._physics_step()
+            fingers = self._finger_positions(arm)
+            history.append(fingers)
+            if np.all(np.abs(fingers - target) <= self.gripper_tolerance_m):
+                return MotionOutcome.success()
+            if len(history) > window and np.all(
+                np.abs(fingers - history[-1 - window]) < _STALL_MOVE_M
+            ):
+                log.debug("%s gripper stopped at %s m (holding something)", arm, fingers)
+                return MotionOutcome.success()
+        return MotionOutcome(
+            ExecutionStatus.EXECUTION_FAILURE,
+            f"the {arm} gripper did not reach {target:.4f} m within {self.gripper_timeout_s} s",
+        )
+
+    def joint_state(self) -> dict[str, np.ndarray]:
+        self._check_open()
+        return {arm: self._measured(arm) for arm in ARMS}
+
+    def gripper_state(self) -> dict[str, float]:
+        self._check_open()
+        return {arm: float(self._finger_positions(arm).mean()) for arm in ARMS}
+
+    def capture_image(self) -> np.ndarray:
+        """The overhead image with the arms parked for it (see the module docstring)."""
+        self._check_open()
+        saved = {arm: self._states(self._arm_idx[arm]) for arm in ARMS}
+        c = self._client
+        try:
+            for arm in ARMS:
+                for j, v in zip(self._arm_idx[arm], self._park[arm], strict=True):
+                    p.resetJointState(self._body, j, float(v), 0.0, physicsClientId=c)
+            return render(self.world, self.camera, self._rng, textured=self.textured)
+        finally:
+            for arm, (q, qd) in saved.items():
+                for j, v, w in zip(self._arm_idx[arm], q, qd, strict=True):
+                    p.resetJointState(self._body, j, float(v), float(w), physicsClientId=c)
+
+    def step(self, seconds: float) -> None:
+        """Simulate ``seconds``, in whole physics steps (a remainder is carried over)."""
+        self._check_open()
+        self._pending_s += max(0.0, float(seconds))
+        n = int(self._pending_s / self._dt + 1e-9)
+        self._pending_s -= n * self._dt
+        for _ in range(n):
+            self._physics_step()
+
+    def now_s(self) -> float:
+        return self.world.sim_time_s
+
+    def close(self) -> None:
+        self._closed = True
+        self._active = None
+        self.world.close()
+
+
+@register_backend("pybullet")
+def build_pybullet_backend(
+    *, kin: YumiKinematics, cfg: RobotConfig, world: SimWorld, camera: Camera, **options: object
+) -> PybulletBackend:
+    """The pybullet backend for the factory: ``world``'s robot, both arms reset to the
+    kinematics' current joints (so that the gate and the simulation agree from the start);
+    ``options`` go to :class:`PybulletBackend`."""
+    del cfg  # the world carries the cell's configuration
+    joints = {arm: kin.arm_joints(arm) for arm in ARMS}
+    return PybulletBackend(world, camera, joints=joints, **options)  # type: ignore[arg-type]

@@ -1,0 +1,77 @@
+"""Speed of the simulated cell (a measurement, not a test): :func:`sim_benchmark`.
+
+One Divergence Push straight across the middle of a tier-4 scene (4 cables, the robot loaded)
+is planned by the skill and run through the gated pybullet backend; its simulated time against
+the wall time it took is the real-time factor (at least 1: the simulation keeps up with the
+robot). A push the cables block still counts (its row "completed" says so). Then a second
+of the idle scene (the cost of the cables alone) and one 1920 x 1080 capture (the arms parked
+for it, rendered, put back) are timed.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+from app.backends.backend import BackendError
+from app.backends.gated_backend import GatedBackend
+from app.backends.pybullet_backend import build_pybullet_backend
+from app.backends.sim_projection import CameraTableProjection, straight_push_plan
+from app.robot.kinematics import YumiKinematics
+from app.robot.robot_config import load_robot_config
+from app.sim.camera import Camera, load_camera_config
+from app.sim.cell_config import load_cell_config
+from app.sim.sim_scene import make_sim_scene
+from skills.divergence_push import DivergencePush
+from skills.sequence import execute_plan
+
+log = logging.getLogger(__name__)
+
+#: Half the benchmark push's length on the table (it runs along y through the workspace middle).
+_PUSH_HALF_M = 0.06
+#: Simulated time of the idle scene (no motion) that is timed after the push.
+_IDLE_S = 1.0
+
+
+def sim_benchmark(seed: int) -> list[tuple[str, float]]:
+    """The simulated cell's speed on the tier-4 scene of ``seed`` (see the module docstring):
+    rows of (what, value), times in seconds."""
+    cell = load_cell_config()
+    camera_cfg = load_camera_config()
+    robot_cfg = load_robot_config()
+    _, _, world = make_sim_scene(4, seed, "none", cell, camera_cfg, robot=True)
+    kin = YumiKinematics(robot_cfg)
+    camera = Camera(camera_cfg)
+    inner = build_pybullet_backend(kin=kin, cfg=robot_cfg, world=world, camera=camera)
+    backend = GatedBackend(inner, kin, robot_cfg)
+    try:
+        projection = CameraTableProjection(camera, cell.table.surface_z_m)
+        x_m = 0.5 * (robot_cfg.workspace.x_min_m + robot_cfg.workspace.x_max_m)
+        push = straight_push_plan(projection, (x_m, -_PUSH_HALF_M), (x_m, 0.0), (x_m, _PUSH_HALF_M))
+        plan = DivergencePush(kin, robot_cfg).plan(push, projection)
+        if not plan.ok:
+            raise BackendError(f"benchmark push cannot be planned: {plan.outcome.message}")
+        t_sim0, t_wall0 = backend.now_s(), time.perf_counter()
+        outcome = execute_plan(backend, plan)
+        wall_s = time.perf_counter() - t_wall0
+        sim_s = backend.now_s() - t_sim0
+        if not outcome.ok:
+            log.warning("the benchmark push ended early: %s", outcome.message)
+        t0 = time.perf_counter()
+        backend.step(_IDLE_S)
+        idle_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        backend.capture_image()
+        capture_s = time.perf_counter() - t0
+        log.info("push: %.2f s simulated in %.2f s; capture %.2f s", sim_s, wall_s, capture_s)
+    finally:
+        backend.close()
+    return [
+        ("cable links in the scene", float(world.n_links)),
+        ("push: simulated time, s", sim_s),
+        ("push: wall time, s", wall_s),
+        ("push: real-time factor (simulated / wall)", sim_s / wall_s),
+        ("push: completed (1 yes, 0 no)", float(outcome.ok)),
+        ("idle scene: real-time factor (simulated / wall)", _IDLE_S / idle_s),
+        ("capture_image 1920x1080, s", capture_s),
+    ]

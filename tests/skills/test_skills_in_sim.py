@@ -1,0 +1,232 @@
+"""The skills in the simulated cell (pybullet DIRECT), through the gated pybullet backend, on
+small hand-made scenes: a push parts two touching cables, a dilation spreads a cluster, a
+pick-and-place carries a box to its drop point; the cables stay whole, on the table and in
+their hubs; the gripper's fingers touch cables."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from app.backends.gated_backend import GatedBackend
+from app.backends.pybullet_backend import PybulletBackend
+from app.backends.sim_projection import CameraTableProjection, straight_push_plan
+from app.perception.dilation_plan import DilationPlan
+from app.robot.kinematics import ARMS, YumiKinematics
+from app.robot.robot_config import RobotConfig
+from app.sim.camera import Camera, load_camera_config
+from app.sim.cell_config import CellConfig, load_cell_config
+from app.sim.pybullet_quiet import p
+from app.sim.world import Hub, ObjectSpec, SimWorld
+from skills.cluster_dilation import ClusterDilation
+from skills.divergence_push import DivergencePush
+from skills.pick_and_place import PickAndPlace
+from skills.sequence import execute_plan
+
+#: Largest gap allowed between the ends of neighbouring links of a cable.
+_MAX_LINK_GAP_M = 0.002
+
+
+@pytest.fixture(scope="module")
+def cell() -> CellConfig:
+    return load_cell_config()
+
+
+@pytest.fixture(scope="module")
+def camera() -> Camera:
+    return Camera(load_camera_config())
+
+
+@dataclass
+class Cell:
+    """A small world with the robot, its gated backend and the camera's table projection."""
+
+    world: SimWorld
+    backend: GatedBackend
+    projection: CameraTableProjection
+    kin: YumiKinematics
+    cfg: RobotConfig
+
+
+def _cell(
+    cell: CellConfig,
+    camera: Camera,
+    kin: YumiKinematics,
+    cfg: RobotConfig,
+    hubs: Sequence[tuple[float, float]],
+    centrelines: Sequence[np.ndarray],
+) -> Cell:
+    world = SimWorld(cell)
+    world.add_robot()
+    for x, y in hubs:
+        world.add_hub(Hub(x, y))
+    world.add_cables(list(centrelines))
+    world.settle()
+    inner = PybulletBackend(world, camera, joints={a: kin.arm_joints(a) for a in ARMS})
+    projection = CameraTableProjection(camera, cell.table.surface_z_m)
+    return Cell(world, GatedBackend(inner, kin, cfg), projection, kin, cfg)
+
+
+def _link_ends(world: SimWorld, index: int) -> np.ndarray:
+    """(n_links, 2, 3): each link's two end points."""
+    cable = world.cables[index]
+    ends = []
+    for body in cable.links:
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=world.client)
+        axis = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 2]
+        half = 0.5 * cable.link_length_m * axis
+        ends.append((np.array(pos) - half, np.array(pos) + half))
+    return np.array(ends)
+
+
+def _assert_cables_sound(world: SimWorld, ends_before: list[np.ndarray]) -> None:
+    """Every cable whole (no gap between links), on the table (no link below its top, none
+    flying off) and held in its hubs (end links where they were)."""
+    top = world.cell.table.surface_z_m
+    radius = world.cell.cable.radius_m
+    for i in range(len(world.cables)):
+        ends = _link_ends(world, i)
+        gaps = np.linalg.norm(ends[1:, 0] - ends[:-1, 1], axis=1)
+        assert gaps.max() < _MAX_LINK_GAP_M, f"cable {i} broke: a {gaps.max() * 1e3:.1f} mm gap"
+        centres = ends.mean(axis=1)
+        assert centres[:, 2].min() > top + radius - 0.001, f"cable {i} sank into the table"
+        assert centres[:, 2].max() < top + 0.02, f"cable {i} left the table"
+        for k in (0, -1):
+            moved = np.linalg.norm(centres[k] - ends_before[i][k].mean(axis=0))
+            assert moved < 0.002, f"cable {i}'s end {k} left its hub by {moved * 1e3:.1f} mm"
+
+
+def _all_ends(world: SimWorld) -> list[np.ndarray]:
+    return [_link_ends(world, i) for i in range(len(world.cables))]
+
+
+@pytest.fixture
+def parted(
+    cell: CellConfig, camera: Camera, kin: YumiKinematics, cfg: RobotConfig
+) -> Iterator[Cell]:
+    """Two cables between two hubs, touching around (0.35, 0) where they run parallel and
+    bowing apart towards the hubs (2 cm apart 15 cm from the touching point; the slack
+    a real cable has)."""
+    x0, hub_y = 0.35, 0.18
+    y = np.linspace(-hub_y + 0.025, hub_y - 0.025, 120)
+    bow = 0.035 * (y / (hub_y - 0.025)) ** 2
+    lines = [np.column_stack([x0 - 0.002 - bow, y]), np.column_stack([x0 + 0.002 + bow, y])]
+    c = _cell(cell, camera, kin, cfg, [(x0, -hub_y), (x0, hub_y)], lines)
+    yield c
+    c.world.close()
+
+
+def _separation_at(world: SimWorld, point: np.ndarray, window_m: float = 0.015) -> float:
+    """Centre distance between cables 0 and 1 near ``point`` (x, y)."""
+    a, b = (world.cable_points(i) for i in (0, 1))
+    a = a[np.hypot(*(a[:, :2] - point).T) < window_m]
+    b = b[np.hypot(*(b[:, :2] - point).T) < window_m]
+    return float(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2).min())
+
+
+def test_the_fingers_collide_with_cable_links(parted: Cell) -> None:
+    world, kin = parted.world, parted.kin
+    top = world.cell.table.surface_z_m
+    # the closed fingertips 3 mm above the table, over the touching point: into both cables
+    ik = kin.solve_ik("right", [0.35, 0.0, top + 0.003], np.pi / 2)
+    assert ik.q is not None
+    inner = parted.backend.inner
+    assert isinstance(inner, PybulletBackend)
+    inner.reset_joints({"right": ik.q})
+    p.performCollisionDetection(physicsClientId=world.client)
+    names = {
+        j: p.getJointInfo(world.robot, j, physicsClientId=world.client)[12].decode()
+        for j in range(p.getNumJoints(world.robot, physicsClientId=world.client))
+    }
+    touched = set()
+    for cable in world.cables:
+        for link in cable.links:
+            for contact in p.getContactPoints(world.robot, link, physicsClientId=world.client):
+                touched.add(names[contact[3]])
+    assert {"gripper_r_finger_r", "gripper_r_finger_l"} & touched, touched
+
+
+def test_a_divergence_push_parts_two_touching_cables(parted: Cell) -> None:
+    world, kin, cfg = parted.world, parted.kin, parted.cfg
+    through = np.array([0.35, 0.0])
+    before = _separation_at(world, through)
+    width = world.cell.cable.diameter_m
+    assert before < 1.1 * width  # touching
+    ends = _all_ends(world)
+    push = straight_push_plan(parted.projection, (0.35, -0.09), tuple(through), (0.35, 0.04))
+    plan = DivergencePush(kin, cfg).plan(push, parted.projection)
+    assert plan.ok, plan.outcome.message
+    outcome = execute_plan(parted.backend, plan)
+    assert outcome.ok, outcome.message
+    world.step(0.5)  # let the cables come to rest
+    after = _separation_at(world, through)
+    assert after - before >= 2 * width, f"separation {before * 1e3:.1f} -> {after * 1e3:.1f} mm"
+    _assert_cables_sound(world, ends)
+
+
+@pytest.fixture
+def cluster(
+    cell: CellConfig, camera: Camera, kin: YumiKinematics, cfg: RobotConfig
+) -> Iterator[Cell]:
+    """Four parallel cables 13 mm apart around p* = (0.38, 0.05), the two nearest 13 mm from
+    it, all bowed alike (slack) between two hubs."""
+    px, py, hub_dy = 0.38, 0.05, 0.16
+    y = np.linspace(py - hub_dy + 0.025, py + hub_dy - 0.025, 100)
+    bow = 0.03 * ((y - py) / (hub_dy - 0.025)) ** 2
+    lines = [np.column_stack([px + dx + bow, y]) for dx in (-0.026, -0.013, 0.013, 0.026)]
+    hubs = [(px + 0.02, py - hub_dy), (px + 0.02, py + hub_dy)]
+    c = _cell(cell, camera, kin, cfg, hubs, lines)
+    yield c
+    c.world.close()
+
+
+def _clearance(world: SimWorld, point: np.ndarray) -> float:
+    """Distance from ``point`` (x, y) to the nearest cable centreline point."""
+    return min(float(np.hypot(*(pts[:, :2] - point).T).min()) for pts in world.all_cable_points())
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known defect: the opened fingers part the cables to ~35 mm from p*, but the cables "
+    "are dragged back as the fingers close after the turn (closing in the air instead is worse): "
+    "clearance 14.3 -> 16.1 mm, 18.3 needed",
+)
+def test_a_cluster_dilation_spreads_the_cables_around_p_star(cluster: Cell) -> None:
+    world, kin, cfg = cluster.world, cluster.kin, cluster.cfg
+    point = np.array([0.38, 0.05])
+    before = _clearance(world, point)
+    ends = _all_ends(world)
+    pixel = cluster.projection.table_to_pixel(*point)
+    dilation = DilationPlan(pixel, pixel, 20.0, 400.0, 10.0, 0.0)
+    plan = ClusterDilation(kin, cfg).plan(dilation, cluster.projection)
+    assert plan.ok, plan.outcome.message
+    outcome = execute_plan(cluster.backend, plan)
+    assert outcome.ok, outcome.message
+    world.step(0.5)
+    after = _clearance(world, point)
+    width = world.cell.cable.diameter_m
+    assert after >= before + width, f"clearance {before * 1e3:.1f} -> {after * 1e3:.1f} mm"
+    _assert_cables_sound(world, ends)
+
+
+def test_pick_and_place_carries_a_box_to_the_drop_point(cluster: Cell, cell: CellConfig) -> None:
+    world, kin, cfg = cluster.world, cluster.kin, cluster.cfg
+    yaw, size, height = 0.3, (0.04, 0.03), 0.025
+    obj = world.drop_object(ObjectSpec("box", 0.30, -0.10, yaw, size, height, (0.8, 0.5, 0.5)))
+    world.settle()
+    start, _ = world.object_pose(obj)
+    ends = _all_ends(world)
+    drop = np.array([0.22, -0.35])
+    plan = PickAndPlace(kin, cfg).plan(start[:2], yaw + np.pi / 2, height, drop)
+    assert plan.ok, plan.outcome.message
+    outcome = execute_plan(cluster.backend, plan)
+    assert outcome.ok, outcome.message
+    world.step(0.5)
+    final, _ = world.object_pose(obj)
+    assert np.linalg.norm(final[:2] - drop) < 0.025, final
+    assert np.linalg.norm(final[:2] - start[:2]) > 0.2
+    assert final[2] == pytest.approx(cell.table.surface_z_m + height / 2, abs=0.003)  # lying flat
+    _assert_cables_sound(world, ends)
