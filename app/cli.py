@@ -241,6 +241,18 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_sim(args: argparse.Namespace) -> int:
+    """Benchmark the simulated cell: one push's real-time factor, an idle second, a capture."""
+    from app.backends.sim_bench import sim_benchmark
+
+    rows = sim_benchmark(args.seed)
+    lines = ["| measurement | value |", "|---|---|"]
+    lines += [f"| {name} | {value:.3f} |" for name, value in rows]
+    lines.append(f"(tier-4 scene of seed {args.seed}; times in seconds)")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
 def _tiers(text: str) -> list[int]:
     try:
         tiers = [int(t) for t in text.split(",") if t.strip()]
@@ -360,6 +372,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--config", help="a robot YAML instead of robot_config/robot.yaml")
     p.set_defaults(func=cmd_bench_robot)
+
+    p = sub.add_parser(
+        "bench-sim", help="the simulated cell's speed: a push's real-time factor, a capture"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_bench_sim)
     return parser
 
 
