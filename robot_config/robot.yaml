@@ -114,3 +114,20 @@ ik:
 safety:
   # a motion must start within this of the arm's current joints [0..0.5]
   start_tolerance_rad: 0.01
+
+# The skills (skills/): heights above the floors above, and the steps of their motions.
+skills:
+  # pushes and dilations run this far above the contact floor: fingertips 1.5 mm above the
+  # table, below the 4 mm cables' middle, so that they push cables rather than ride over them
+  # [0..0.01]
+  push_clearance_m: 0.0005
+  # the gripper approaches and leaves this far above the free-move floor [0..0.2]
+  approach_clearance_m: 0.02
+  # a ridge-following push is cut into straight lines about this long [0.001..0.05]
+  ridge_waypoint_m: 0.01
+  # a dilation turns the wrist this far one way and back (half a turn) [0.1..3.2]
+  dilation_turn_rad: 3.14159
+  # a grasp goes at most this close to the contact floor [0..0.01]
+  grasp_clearance_m: 0.0015
+  # a grasped object is carried this far above its own height [0..0.2]
+  lift_clearance_m: 0.03

@@ -44,16 +44,12 @@ class ClusterDilation:
         self,
         kin: YumiKinematics,
         cfg: RobotConfig,
-        *,
-        push_clearance_m: float = 0.0005,
-        approach_clearance_m: float = 0.02,
-        turn_rad: float = np.pi,
     ) -> None:
         self.kin = kin
         self.cfg = cfg
-        self.push_z_m = cfg.contact_floor_z_m + push_clearance_m
-        self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
-        self.turn_rad = turn_rad
+        self.push_z_m = cfg.contact_floor_z_m + cfg.skills.push_clearance_m
+        self.approach_z_m = cfg.free_floor_z_m + cfg.skills.approach_clearance_m
+        self.turn_rad = cfg.skills.dilation_turn_rad
 
     def plan(
         self, dilation: DilationPlan, projection: TableProjection, arm: str | None = None

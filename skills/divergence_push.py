@@ -5,12 +5,12 @@ the through-point d and the end onto the table and plans, for the arm of its cho
 
 1. close the gripper;
 2. a joint move to above the start, at the approach height (the free-move floor plus
-   ``approach_clearance_m``);
-3. a straight line down to the push height (the contact floor plus ``push_clearance_m``: a
+   ``skills.approach_clearance_m`` in robot.yaml);
+3. a straight line down to the push height (the contact floor plus ``skills.push_clearance_m``: a
    little above the lowest a contact move may go, below the cables' middle);
 4. at the push height through d to the end (the push): one straight line each way when the plan
    is straight, else straight lines between points of the plan's ridge-following path about
-   ``ridge_waypoint_m`` apart, so that the gripper keeps to the ridge as the plan does;
+   ``skills.ridge_waypoint_m`` apart, so that the gripper keeps to the ridge as the plan does;
 5. a straight line up to the approach height above the end;
 6. a joint move home.
 
@@ -66,16 +66,12 @@ class DivergencePush:
         self,
         kin: YumiKinematics,
         cfg: RobotConfig,
-        *,
-        push_clearance_m: float = 0.0005,
-        approach_clearance_m: float = 0.02,
-        ridge_waypoint_m: float = 0.01,
     ) -> None:
         self.kin = kin
         self.cfg = cfg
-        self.ridge_waypoint_m = ridge_waypoint_m
-        self.push_z_m = cfg.contact_floor_z_m + push_clearance_m
-        self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
+        self.ridge_waypoint_m = cfg.skills.ridge_waypoint_m
+        self.push_z_m = cfg.contact_floor_z_m + cfg.skills.push_clearance_m
+        self.approach_z_m = cfg.free_floor_z_m + cfg.skills.approach_clearance_m
 
     def plan(
         self, push: PushPlan, projection: TableProjection, arm: str | None = None

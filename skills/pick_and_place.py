@@ -4,13 +4,13 @@ Given the object's centre on the table (world x, y, metres), the direction of it
 and its height, the skill plans, for the arm of its choice:
 
 1. open the gripper fully; a joint move to above the object (its top plus
-   ``clearance_m``, at least the approach height);
+   ``skills.lift_clearance_m``, at least the approach height);
 2. a straight line down to the grasp height, half the object's height above the table (at
    least the push height);
 3. close the gripper across the short side: the fingers' opening direction (the TCP's x
    axis) along the short side;
-4. a straight line up by the object's height plus ``clearance_m`` (the object's bottom that
-   far above the table);
+4. a straight line up by the object's height plus ``skills.lift_clearance_m`` (the object's
+   bottom that far above the table);
 5. a joint move to the same height above the drop point, open the gripper, a joint move home.
 
 The safety gate keeps every TCP sample inside the workspace box, so the drop point is a
@@ -46,16 +46,12 @@ class PickAndPlace:
         self,
         kin: YumiKinematics,
         cfg: RobotConfig,
-        *,
-        clearance_m: float = 0.03,
-        approach_clearance_m: float = 0.02,
-        push_clearance_m: float = 0.0015,
     ) -> None:
         self.kin = kin
         self.cfg = cfg
-        self.clearance_m = clearance_m
-        self.approach_z_m = cfg.free_floor_z_m + approach_clearance_m
-        self.lowest_grasp_z_m = cfg.contact_floor_z_m + push_clearance_m
+        self.clearance_m = cfg.skills.lift_clearance_m
+        self.approach_z_m = cfg.free_floor_z_m + cfg.skills.approach_clearance_m
+        self.lowest_grasp_z_m = cfg.contact_floor_z_m + cfg.skills.grasp_clearance_m
 
     def plan(
         self,

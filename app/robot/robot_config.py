@@ -167,6 +167,28 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
+class SkillsConfig:
+    """Heights and steps of the skills (skills/), above the floors of :class:`FloorConfig`."""
+
+    push_clearance_m: float = _bounded(
+        0.0, 0.01, "pushes and dilations run this far above the contact floor"
+    )
+    approach_clearance_m: float = _bounded(
+        0.0, 0.2, "the gripper approaches and leaves this far above the free-move floor"
+    )
+    ridge_waypoint_m: float = _bounded(
+        0.001, 0.05, "a ridge-following push is cut into straight lines about this long"
+    )
+    dilation_turn_rad: float = _bounded(0.1, 3.2, "a dilation turns the wrist this far and back")
+    grasp_clearance_m: float = _bounded(
+        0.0, 0.01, "a grasp goes at most this close to the contact floor"
+    )
+    lift_clearance_m: float = _bounded(
+        0.0, 0.2, "a grasped object is carried this far above its own height"
+    )
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     """The robot cell; load with :func:`load_robot_config`."""
 
@@ -181,6 +203,7 @@ class RobotConfig:
     collision: CollisionConfig
     ik: IkConfig
     safety: SafetyConfig
+    skills: SkillsConfig
 
     @property
     def free_floor_z_m(self) -> float:
