@@ -8,53 +8,41 @@ typo must not silently fall back to a default), every type and every range.
 
 from __future__ import annotations
 
-import dataclasses
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from app.config_schema import bounded, build_section, read_yaml
 from app.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "robot_config"
 DEFAULT_PERCEPTION_CONFIG = CONFIG_DIR / "perception.yaml"
 
 
-def _bounded(lo: float, hi: float, doc: str) -> Any:
-    """A required config field with an allowed closed range [lo, hi] and a description.
-
-    Fields have no defaults in code: ``robot_config/perception.yaml`` is the one place where
-    the values live."""
-    return field(metadata={"range": (lo, hi), "doc": doc})
-
-
 @dataclass(frozen=True)
 class SegmentationConfig:
     """Cable segmentation from the image alone (app/perception/segmentation.py)."""
 
-    probe_long_side_px: int = _bounded(
+    probe_long_side_px: int = bounded(
         256, 4096, "long side of the downscaled copy on which the cable width is first probed"
     )
-    working_cable_width_px: float = _bounded(
+    working_cable_width_px: float = bounded(
         3.0, 20.0, "images are processed at a scale where cables are about this wide"
     )
-    background_kernel_widths: float = _bounded(
+    background_kernel_widths: float = bounded(
         2.0, 20.0, "side of the background (top-hat) kernel, in cable widths"
     )
-    denoise_sigma_widths: float = _bounded(0.0, 2.0, "Gaussian pre-smoothing, in cable widths")
-    min_contrast_noise_ratio: float = _bounded(
+    denoise_sigma_widths: float = bounded(0.0, 2.0, "Gaussian pre-smoothing, in cable widths")
+    min_contrast_noise_ratio: float = bounded(
         1.0, 50.0, "cable contrast must exceed this many times the noise level"
     )
-    min_global_contrast_ratio: float = _bounded(
+    min_global_contrast_ratio: float = bounded(
         0.0, 1.0, "a cable's contrast is at least this share of the cables' typical contrast"
     )
-    min_component_area_widths2: float = _bounded(
+    min_component_area_widths2: float = bounded(
         0.0, 1000.0, "mask components smaller than this many square widths are dropped"
     )
-    min_component_elongation: float = _bounded(
+    min_component_elongation: float = bounded(
         1.0, 100.0, "a kept component must be at least this many widths long"
     )
 
@@ -63,29 +51,29 @@ class SegmentationConfig:
 class HubConfig:
     """Hub (dark rectangle) and connector detection (app/perception/hubs.py, connectors.py)."""
 
-    min_short_side_widths: float = _bounded(1.0, 200.0, "hub's short side, in cable widths")
-    max_area_fraction: float = _bounded(0.001, 0.5, "hub area at most this image fraction")
-    max_aspect_ratio: float = _bounded(1.0, 20.0, "hub's long side over its short side")
-    min_rectangularity: float = _bounded(0.3, 1.0, "hub area over its bounding-box area")
-    min_darkness_noise_ratio: float = _bounded(
+    min_short_side_widths: float = bounded(1.0, 200.0, "hub's short side, in cable widths")
+    max_area_fraction: float = bounded(0.001, 0.5, "hub area at most this image fraction")
+    max_aspect_ratio: float = bounded(1.0, 20.0, "hub's long side over its short side")
+    min_rectangularity: float = bounded(0.3, 1.0, "hub area over its bounding-box area")
+    min_darkness_noise_ratio: float = bounded(
         0.5, 50.0, "hub must be darker than the table by this many noise levels"
     )
-    contact_band_widths: float = _bounded(
+    contact_band_widths: float = bounded(
         0.1, 5.0, "a connector is cable within this distance of the hub's border"
     )
-    plug_gap_widths: float = _bounded(
+    plug_gap_widths: float = bounded(
         0.0, 20.0, "a cable ending this close to a hub, pointing at it, is plugged into it"
     )
-    min_connector_score: float = _bounded(
+    min_connector_score: float = bounded(
         0.0, 1.0, "share of the first three widths out from a connector that must be cable"
     )
-    max_connector_extent_widths: float = _bounded(
+    max_connector_extent_widths: float = bounded(
         1.0, 20.0, "a connector's extent along the hub border, at most"
     )
-    min_connector_spacing_widths: float = _bounded(
+    min_connector_spacing_widths: float = bounded(
         0.5, 20.0, "two connectors on one hub are at least this far apart"
     )
-    free_end_min_branch_widths: float = _bounded(
+    free_end_min_branch_widths: float = bounded(
         0.5, 50.0, "a free cable end (no hubs) is the tip of a branch at least this long"
     )
 
@@ -94,52 +82,52 @@ class HubConfig:
 class TracerConfig:
     """The single-cable tracer (app/perception/tracer.py)."""
 
-    step_widths: float = _bounded(0.2, 3.0, "step length, in cable widths")
-    lookahead_widths: float = _bounded(0.5, 10.0, "how far ahead each heading is tested")
-    max_turn_deg: float = _bounded(5.0, 90.0, "largest heading change in one step")
-    n_headings: int = _bounded(3, 91, "candidate headings tested per step")
-    bend_weight: float = _bounded(0.0, 100.0, "cost of a heading change, per rad^2")
-    through_line_penalty: float = _bounded(
+    step_widths: float = bounded(0.2, 3.0, "step length, in cable widths")
+    lookahead_widths: float = bounded(0.5, 10.0, "how far ahead each heading is tested")
+    max_turn_deg: float = bounded(5.0, 90.0, "largest heading change in one step")
+    n_headings: int = bounded(3, 91, "candidate headings tested per step")
+    bend_weight: float = bounded(0.0, 100.0, "cost of a heading change, per rad^2")
+    through_line_penalty: float = bounded(
         0.0, 5.0, "cost of a heading whose line runs back through here along another cable"
     )
-    min_coverage: float = _bounded(0.05, 1.0, "fraction of a ray on cable to continue")
-    max_gap_widths: float = _bounded(0.0, 30.0, "longest gap bridged along the heading")
-    junction_width_ratio: float = _bounded(
+    min_coverage: float = bounded(0.05, 1.0, "fraction of a ray on cable to continue")
+    max_gap_widths: float = bounded(0.0, 30.0, "longest gap bridged along the heading")
+    junction_width_ratio: float = bounded(
         1.1, 5.0, "a cross-section wider than this many widths is a crossing: no recentring"
     )
-    lane_width_ratio: float = _bounded(
+    lane_width_ratio: float = bounded(
         1.0, 5.0, "a cross-section up to this many widths is two cables side by side: keep lane"
     )
-    recentre_gain: float = _bounded(0.0, 1.0, "fraction of the offset corrected per step")
-    curvature_memory: float = _bounded(0.0, 0.99, "smoothing of the curvature estimate")
-    arrive_radius_widths: float = _bounded(
+    recentre_gain: float = bounded(0.0, 1.0, "fraction of the offset corrected per step")
+    curvature_memory: float = bounded(0.0, 0.99, "smoothing of the curvature estimate")
+    arrive_radius_widths: float = bounded(
         0.5, 10.0, "a trace ends at a connector when it comes this close"
     )
-    min_cable_widths: float = _bounded(
+    min_cable_widths: float = bounded(
         0.0, 1000.0, "a trace reaches no connector before it is this many widths long"
     )
     same_hub_pairs: bool = field(
         metadata={"doc": "may a cable link two connectors of one hub (false: hub to hub only)"}
     )
-    max_length_factor: float = _bounded(
+    max_length_factor: float = bounded(
         1.0, 10.0, "a trace is at most this many times the total cable length in the mask"
     )
-    max_revisits: int = _bounded(1, 20, "times a trace may pass one place at one heading")
+    max_revisits: int = bounded(1, 20, "times a trace may pass one place at one heading")
 
 
 @dataclass(frozen=True)
 class DivergenceConfig:
     """Divergence analysis and its classification (app/perception/divergence.py)."""
 
-    overlap_widths: float = _bounded(0.3, 5.0, "two traces closer than this overlap")
-    min_overlap_widths: float = _bounded(
+    overlap_widths: float = bounded(0.3, 5.0, "two traces closer than this overlap")
+    min_overlap_widths: float = bounded(
         0.0, 50.0, "an overlap shorter than this is a crossing, not a shared stretch"
     )
-    merge_widths: float = _bounded(0.0, 50.0, "divergence points closer than this are one")
-    density_radius_widths: float = _bounded(
+    merge_widths: float = bounded(0.0, 50.0, "divergence points closer than this are one")
+    density_radius_widths: float = bounded(
         1.0, 100.0, "rho(d) counts the cables within this radius of d (r)"
     )
-    cluster_min_cables: int = _bounded(2, 50, "rho(d) at least this is a cluster (tau_c)")
+    cluster_min_cables: int = bounded(2, 50, "rho(d) at least this is a cluster (tau_c)")
 
 
 @dataclass(frozen=True)
@@ -147,41 +135,41 @@ class PlanConfig:
     """Motion plans in pixels: the Cable Distance Transform, its ridges, Divergence Push and
     Cluster Dilation (app/perception/cable_distance.py, push_plan.py, dilation_plan.py)."""
 
-    gripper_clearance_widths: float = _bounded(
+    gripper_clearance_widths: float = bounded(
         0.2,
         10.0,
         "d_safe: the gripper's width, kept clear of every cable except at the divergence point "
         "(about 12 px at 1080p, where the 4 mm cables measure about 12 px); the cell calibration "
         "sets it",
     )
-    ridge_sigma_min_widths: float = _bounded(
+    ridge_sigma_min_widths: float = bounded(
         0.2, 5.0, "smallest Gaussian scale of the ridge (Frangi) filter on the distance map"
     )
-    ridge_sigma_max_widths: float = _bounded(
+    ridge_sigma_max_widths: float = bounded(
         0.2, 10.0, "largest Gaussian scale of the ridge (Frangi) filter on the distance map"
     )
-    ridge_sigma_count: int = _bounded(
+    ridge_sigma_count: int = bounded(
         1, 10, "ridge filter scales, evenly spaced from min to max (one: the min alone)"
     )
-    ridge_threshold: float = _bounded(
+    ridge_threshold: float = bounded(
         0.0, 1.0, "a ridge has vesselness above this share of the window's maximum (tau_r)"
     )
-    push_search_radius_widths: float = _bounded(
+    push_search_radius_widths: float = bounded(
         2.0, 200.0, "the push starts within this distance of the divergence point"
     )
-    dilation_open_widths: float = _bounded(
+    dilation_open_widths: float = bounded(
         0.2, 20.0, "open space is farther than this from any cable (tau_o; at least d_safe)"
     )
-    dilation_min_area_widths2: float = _bounded(
+    dilation_min_area_widths2: float = bounded(
         0.0, 10000.0, "an open region smaller than this leaves no room for the gripper (alpha_min)"
     )
-    dilation_max_area_widths2: float = _bounded(
+    dilation_max_area_widths2: float = bounded(
         0.0, 100000.0, "an open region larger than this is bare table, not a gap (alpha_max)"
     )
-    dilation_window_widths: float = _bounded(
+    dilation_window_widths: float = bounded(
         1.0, 200.0, "open regions are measured within this distance of the cluster point"
     )
-    dilation_search_radius_widths: float = _bounded(
+    dilation_search_radius_widths: float = bounded(
         1.0, 100.0, "the gripper goes down within this distance of the cluster point"
     )
 
@@ -195,64 +183,6 @@ class PerceptionConfig:
     tracer: TracerConfig
     divergence: DivergenceConfig
     plans: PlanConfig
-
-
-def _build(cls: type, data: Any, where: str) -> Any:
-    """Build dataclass ``cls`` from a mapping, checking keys, types and ranges."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {', '.join(map(str, unknown))}")
-    missing = sorted(set(known) - set(data))
-    if missing:
-        raise ConfigError(f"{where}: missing key(s) {', '.join(missing)}")
-    hints = typing.get_type_hints(cls)
-    values: dict[str, Any] = {}
-    for name, f in known.items():
-        value = data[name]
-        hint = hints[name]
-        key = f"{where}.{name}"
-        if dataclasses.is_dataclass(hint):
-            values[name] = _build(hint, value, key)
-            continue
-        values[name] = _check_scalar(value, hint, key, f.metadata.get("range"))
-    return cls(**values)
-
-
-def _check_scalar(value: Any, hint: Any, key: str, bounds: tuple[float, float] | None) -> Any:
-    if isinstance(hint, types.UnionType):
-        hint = next(a for a in typing.get_args(hint) if a is not type(None))
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{key}: expected true or false, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: expected an integer, got {value!r}")
-    elif hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{key}: expected a number, got {value!r}")
-        value = float(value)
-    elif hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{key}: expected a string, got {value!r}")
-        return value
-    if bounds is not None and not bounds[0] <= value <= bounds[1]:
-        raise ConfigError(f"{key}: {value} is outside the allowed range [{bounds[0]}, {bounds[1]}]")
-    return value
-
-
-def _read_yaml(p: Path) -> Any:
-    if not p.is_file():
-        raise ConfigError(f"{p}: config file not found")
-    try:
-        return yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from exc
 
 
 def _merge(base: Any, override: Any, where: str) -> Any:
@@ -273,8 +203,8 @@ def _merge(base: Any, override: Any, where: str) -> Any:
 def load_perception_config(path: str | Path | None = None) -> PerceptionConfig:
     """The shipped ``robot_config/perception.yaml``, with the file at ``path`` (if any) laid
     over it: a user's file holds only the keys it changes. Everything is validated."""
-    base = _read_yaml(DEFAULT_PERCEPTION_CONFIG)
+    base = read_yaml(DEFAULT_PERCEPTION_CONFIG)
     if path is None:
-        return _build(PerceptionConfig, base, str(DEFAULT_PERCEPTION_CONFIG))
+        return build_section(PerceptionConfig, base, str(DEFAULT_PERCEPTION_CONFIG))
     p = Path(path)
-    return _build(PerceptionConfig, _merge(base, _read_yaml(p), str(p)), str(p))
+    return build_section(PerceptionConfig, _merge(base, read_yaml(p), str(p)), str(p))

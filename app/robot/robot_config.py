@@ -15,14 +15,11 @@ order), the same for both arms; :mod:`app.robot.kinematics` maps them onto the c
 from __future__ import annotations
 
 import dataclasses
-import typing
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-import yaml
-
+from app.config_schema import bounded, build_section, read_yaml
 from app.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "robot_config"
@@ -37,45 +34,40 @@ class RobotConfigError(ConfigError):
     """The robot configuration file is missing, malformed, or holds an invalid value."""
 
 
-def _bounded(lo: float, hi: float, doc: str) -> Any:
-    """A required field with an allowed closed range [lo, hi]; the YAML file holds its value."""
-    return field(metadata={"range": (lo, hi), "doc": doc})
-
-
 @dataclass(frozen=True)
 class TableConfig:
     """The table the cables lie on, in the world frame (the URDF's ``world`` link)."""
 
-    surface_z_m: float = _bounded(-1.0, 2.0, "height of the table top")
+    surface_z_m: float = bounded(-1.0, 2.0, "height of the table top")
 
 
 @dataclass(frozen=True)
 class WorkspaceConfig:
     """The box, in the world frame, that every TCP sample of every motion must stay inside."""
 
-    x_min_m: float = _bounded(-2.0, 2.0, "near edge (towards the robot)")
-    x_max_m: float = _bounded(-2.0, 2.0, "far edge")
-    y_min_m: float = _bounded(-2.0, 2.0, "right edge, seen from the robot")
-    y_max_m: float = _bounded(-2.0, 2.0, "left edge, seen from the robot")
-    z_min_m: float = _bounded(-1.0, 3.0, "bottom, at most the contact floor")
-    z_max_m: float = _bounded(-1.0, 3.0, "top")
+    x_min_m: float = bounded(-2.0, 2.0, "near edge (towards the robot)")
+    x_max_m: float = bounded(-2.0, 2.0, "far edge")
+    y_min_m: float = bounded(-2.0, 2.0, "right edge, seen from the robot")
+    y_max_m: float = bounded(-2.0, 2.0, "left edge, seen from the robot")
+    z_min_m: float = bounded(-1.0, 3.0, "bottom, at most the contact floor")
+    z_max_m: float = bounded(-1.0, 3.0, "top")
 
 
 @dataclass(frozen=True)
 class FloorConfig:
     """How low the TCP may go, as heights above the table top."""
 
-    free_move_clearance_m: float = _bounded(0.0, 0.5, "lowest TCP height in free moves")
-    push_height_m: float = _bounded(0.0, 0.1, "lowest TCP height in contact moves")
+    free_move_clearance_m: float = bounded(0.0, 0.5, "lowest TCP height in free moves")
+    push_height_m: float = bounded(0.0, 0.1, "lowest TCP height in contact moves")
 
 
 @dataclass(frozen=True)
 class JointMotionLimits:
     """Limits a trajectory respects for one joint."""
 
-    max_velocity_rad_s: float = _bounded(0.01, 7.0, "at most the URDF's velocity limit")
-    max_acceleration_rad_s2: float = _bounded(0.1, 100.0, "acceleration limit")
-    max_jerk_rad_s3: float = _bounded(1.0, 5000.0, "jerk limit")
+    max_velocity_rad_s: float = bounded(0.01, 7.0, "at most the URDF's velocity limit")
+    max_acceleration_rad_s2: float = bounded(0.1, 100.0, "acceleration limit")
+    max_jerk_rad_s3: float = bounded(1.0, 5000.0, "jerk limit")
 
 
 @dataclass(frozen=True)
@@ -99,13 +91,13 @@ class ArmJointLimits:
 class JointPosture:
     """One arm's joint values, controller numbering."""
 
-    joint_1_rad: float = _bounded(-5.1, 5.1, "joint 1")
-    joint_2_rad: float = _bounded(-5.1, 5.1, "joint 2")
-    joint_3_rad: float = _bounded(-5.1, 5.1, "joint 3")
-    joint_4_rad: float = _bounded(-5.1, 5.1, "joint 4")
-    joint_5_rad: float = _bounded(-5.1, 5.1, "joint 5")
-    joint_6_rad: float = _bounded(-5.1, 5.1, "joint 6")
-    joint_7_rad: float = _bounded(-5.1, 5.1, "joint 7")
+    joint_1_rad: float = bounded(-5.1, 5.1, "joint 1")
+    joint_2_rad: float = bounded(-5.1, 5.1, "joint 2")
+    joint_3_rad: float = bounded(-5.1, 5.1, "joint 3")
+    joint_4_rad: float = bounded(-5.1, 5.1, "joint 4")
+    joint_5_rad: float = bounded(-5.1, 5.1, "joint 5")
+    joint_6_rad: float = bounded(-5.1, 5.1, "joint 6")
+    joint_7_rad: float = bounded(-5.1, 5.1, "joint 7")
 
     def by_controller_joint(self) -> tuple[float, ...]:
         """The seven values in controller order 1..7."""
@@ -124,44 +116,44 @@ class NominalPostureConfig:
 class CartesianConfig:
     """TCP speed: the safety gate's limit for every motion, and straight-line (push) moves."""
 
-    tcp_speed_limit_m_s: float = _bounded(0.01, 1.5, "no TCP sample of any motion faster")
-    line_speed_m_s: float = _bounded(0.001, 1.5, "TCP speed of straight-line moves")
-    line_acceleration_m_s2: float = _bounded(0.01, 10.0, "TCP acceleration of line moves")
-    line_jerk_m_s3: float = _bounded(0.1, 1000.0, "TCP jerk of line moves")
-    line_waypoint_spacing_m: float = _bounded(0.0005, 0.05, "IK waypoints along a line")
-    line_deviation_tolerance_m: float = _bounded(1e-5, 0.01, "largest TCP deviation from a line")
+    tcp_speed_limit_m_s: float = bounded(0.01, 1.5, "no TCP sample of any motion faster")
+    line_speed_m_s: float = bounded(0.001, 1.5, "TCP speed of straight-line moves")
+    line_acceleration_m_s2: float = bounded(0.01, 10.0, "TCP acceleration of line moves")
+    line_jerk_m_s3: float = bounded(0.1, 1000.0, "TCP jerk of line moves")
+    line_waypoint_spacing_m: float = bounded(0.0005, 0.05, "IK waypoints along a line")
+    line_deviation_tolerance_m: float = bounded(1e-5, 0.01, "largest TCP deviation from a line")
 
 
 @dataclass(frozen=True)
 class CollisionConfig:
     """Arm-arm collision check on per-link capsules (app/robot/kinematics.py)."""
 
-    min_arm_distance_m: float = _bounded(0.0, 0.5, "closest the two arms' capsules may come")
+    min_arm_distance_m: float = bounded(0.0, 0.5, "closest the two arms' capsules may come")
 
 
 @dataclass(frozen=True)
 class IkConfig:
     """Damped least-squares IK (app/robot/kinematics.py)."""
 
-    position_tolerance_m: float = _bounded(1e-6, 0.01, "converged when the TCP is this close")
-    orientation_tolerance_rad: float = _bounded(1e-5, 0.1, "and turned at most this much")
-    max_iterations: int = _bounded(1, 10000, "iterations per attempt")
-    restarts: int = _bounded(0, 50, "attempts from seeded random postures after the nominal")
-    restart_seed: int = _bounded(0, 2**31 - 1, "seed of the restart postures' generator")
-    damping: float = _bounded(1e-6, 1.0, "damping of the least-squares step")
-    orientation_weight_m: float = _bounded(0.01, 10.0, "metres one radian of error counts as")
-    nullspace_gain: float = _bounded(0.0, 1.0, "pull towards the nominal posture per iteration")
-    nullspace_tolerance_rad: float = _bounded(
+    position_tolerance_m: float = bounded(1e-6, 0.01, "converged when the TCP is this close")
+    orientation_tolerance_rad: float = bounded(1e-5, 0.1, "and turned at most this much")
+    max_iterations: int = bounded(1, 10000, "iterations per attempt")
+    restarts: int = bounded(0, 50, "attempts from seeded random postures after the nominal")
+    restart_seed: int = bounded(0, 2**31 - 1, "seed of the restart postures' generator")
+    damping: float = bounded(1e-6, 1.0, "damping of the least-squares step")
+    orientation_weight_m: float = bounded(0.01, 10.0, "metres one radian of error counts as")
+    nullspace_gain: float = bounded(0.0, 1.0, "pull towards the nominal posture per iteration")
+    nullspace_tolerance_rad: float = bounded(
         1e-6, 0.1, "done when, within tolerance, the pull's step is below this"
     )
-    max_step_rad: float = _bounded(0.01, 1.0, "largest joint change per iteration")
+    max_step_rad: float = bounded(0.01, 1.0, "largest joint change per iteration")
 
 
 @dataclass(frozen=True)
 class SafetyConfig:
     """Safety gate settings not covered by the sections above."""
 
-    start_tolerance_rad: float = _bounded(
+    start_tolerance_rad: float = bounded(
         0.0, 0.5, "a motion's first sample is at most this far from the arm's current joints"
     )
 
@@ -170,20 +162,20 @@ class SafetyConfig:
 class SkillsConfig:
     """Heights and steps of the skills (skills/), above the floors of :class:`FloorConfig`."""
 
-    push_clearance_m: float = _bounded(
+    push_clearance_m: float = bounded(
         0.0, 0.01, "pushes and dilations run this far above the contact floor"
     )
-    approach_clearance_m: float = _bounded(
+    approach_clearance_m: float = bounded(
         0.0, 0.2, "the gripper approaches and leaves this far above the free-move floor"
     )
-    ridge_waypoint_m: float = _bounded(
+    ridge_waypoint_m: float = bounded(
         0.001, 0.05, "a ridge-following push is cut into straight lines about this long"
     )
-    dilation_turn_rad: float = _bounded(0.1, 3.2, "a dilation turns the wrist this far and back")
-    grasp_clearance_m: float = _bounded(
+    dilation_turn_rad: float = bounded(0.1, 3.2, "a dilation turns the wrist this far and back")
+    grasp_clearance_m: float = bounded(
         0.0, 0.01, "a grasp goes at most this close to the contact floor"
     )
-    lift_clearance_m: float = _bounded(
+    lift_clearance_m: float = bounded(
         0.0, 0.2, "a grasped object is carried this far above its own height"
     )
 
@@ -193,7 +185,7 @@ class RobotConfig:
     """The robot cell; load with :func:`load_robot_config`."""
 
     urdf_file: str = field(metadata={"doc": "URDF path; relative paths are from the YAML file"})
-    control_period_s: float = _bounded(0.001, 0.1, "trajectory sample period (EGM: 0.004)")
+    control_period_s: float = bounded(0.001, 0.1, "trajectory sample period (EGM: 0.004)")
     table: TableConfig
     workspace: WorkspaceConfig
     floor: FloorConfig
@@ -214,48 +206,6 @@ class RobotConfig:
     def contact_floor_z_m(self) -> float:
         """Lowest TCP z (world frame) of a contact move."""
         return self.table.surface_z_m + self.floor.push_height_m
-
-
-def _build(cls: type, data: Any, where: str) -> Any:
-    """Dataclass ``cls`` from a mapping, checking keys, types and ranges."""
-    if not isinstance(data, dict):
-        raise RobotConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(str(k) for k in set(data) - set(known))
-    if unknown:
-        raise RobotConfigError(f"{where}: unknown key(s) {', '.join(unknown)}")
-    missing = sorted(set(known) - set(data))
-    if missing:
-        raise RobotConfigError(f"{where}: missing key(s) {', '.join(missing)}")
-    hints = typing.get_type_hints(cls)
-    values: dict[str, Any] = {}
-    for name, f in known.items():
-        key = f"{where}.{name}"
-        hint = hints[name]
-        if dataclasses.is_dataclass(hint):
-            values[name] = _build(hint, data[name], key)
-        else:
-            values[name] = _scalar(data[name], hint, key, f.metadata.get("range"))
-    return cls(**values)
-
-
-def _scalar(value: Any, hint: Any, key: str, bounds: tuple[float, float] | None) -> Any:
-    if hint is str:
-        if not isinstance(value, str) or not value:
-            raise RobotConfigError(f"{key}: expected a non-empty string, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise RobotConfigError(f"{key}: expected an integer, got {value!r}")
-    elif isinstance(value, bool) or not isinstance(value, int | float):
-        raise RobotConfigError(f"{key}: expected a number, got {value!r}")
-    else:
-        value = float(value)
-    if bounds is not None and not bounds[0] <= value <= bounds[1]:
-        raise RobotConfigError(
-            f"{key}: {value} is outside the allowed range [{bounds[0]}, {bounds[1]}]"
-        )
-    return value
 
 
 def urdf_joint_limits(urdf: Path) -> dict[str, tuple[float, float, float]]:
@@ -333,13 +283,10 @@ def load_robot_config(path: str | Path | None = None) -> RobotConfig:
     """The robot configuration at ``path`` (default: the shipped ``robot_config/robot.yaml``),
     fully validated. The URDF path is resolved against the YAML file's folder."""
     p = Path(path) if path is not None else DEFAULT_ROBOT_CONFIG
-    if not p.is_file():
-        raise RobotConfigError(f"{p}: robot config file not found")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise RobotConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-    cfg = _build(RobotConfig, data, str(p))
+    data = read_yaml(p, RobotConfigError, "robot config")
+    if data is None:
+        raise RobotConfigError(f"{p}: expected a mapping, got an empty file")
+    cfg = build_section(RobotConfig, data, str(p), RobotConfigError)
     urdf = Path(cfg.urdf_file)
     if not urdf.is_absolute():
         cfg = dataclasses.replace(cfg, urdf_file=str((p.parent / urdf).resolve()))
