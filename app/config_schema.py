@@ -1,9 +1,12 @@
-"""The one strict loader behind the project's YAML configs (perception, robot).
+"""The one strict loader behind the project's YAML configs (perception, robot, cell, camera).
 
 A config is a tree of frozen dataclasses whose fields carry their allowed range and a
-description (:func:`bounded`); nothing has a default in code, the YAML file holds every value.
-:func:`build_section` turns a decoded YAML mapping into such a tree and refuses, in one line
-naming the dotted key, anything unknown, missing, of the wrong type or out of range.
+description (:func:`bounded`); the YAML file holds every value (a field with a default in code
+is not read from the file: it is filled in by the loader, like the folder a file came from).
+Values are booleans, numbers, non-empty strings, or tuples of them (fixed length, or
+``tuple[float, ...]``); a range applies to every number of a tuple. :func:`build_section` turns
+a decoded YAML mapping into such a tree and refuses, in one line naming the dotted key, anything
+unknown, missing, of the wrong type or out of range.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ def build_section(cls: type[T], data: Any, where: str, error: type[ConfigError] 
         data = {}
     if not isinstance(data, dict):
         raise error(f"{where}: expected a mapping, got {type(data).__name__}")
-    known = {f.name: f for f in dataclasses.fields(cls)}
+    known = {f.name: f for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING}
     unknown = sorted(str(k) for k in set(data) - set(known))
     if unknown:
         raise error(f"{where}: unknown key(s) {', '.join(unknown)}")
@@ -69,6 +72,8 @@ def _scalar(
     bounds: tuple[float, float] | None,
     error: type[ConfigError],
 ) -> Any:
+    if typing.get_origin(hint) is tuple:
+        return _tuple(value, typing.get_args(hint), key, bounds, error)
     if isinstance(hint, types.UnionType):
         hint = next(a for a in typing.get_args(hint) if a is not type(None))
     if hint is bool:
@@ -89,3 +94,26 @@ def _scalar(
     if bounds is not None and not bounds[0] <= value <= bounds[1]:
         raise error(f"{key}: {value} is outside the allowed range [{bounds[0]}, {bounds[1]}]")
     return value
+
+
+def _tuple(
+    value: Any,
+    args: tuple[Any, ...],
+    key: str,
+    bounds: tuple[float, float] | None,
+    error: type[ConfigError],
+) -> tuple[Any, ...]:
+    if not isinstance(value, list):
+        raise error(f"{key}: expected a list, got {value!r}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        if not value:
+            raise error(f"{key}: expected at least one value")
+        hints = [args[0]] * len(value)
+    elif len(value) != len(args):
+        raise error(f"{key}: expected {len(args)} values, got {len(value)}")
+    else:
+        hints = list(args)
+    return tuple(
+        _scalar(v, h, f"{key}[{i}]", bounds, error)
+        for i, (h, v) in enumerate(zip(hints, value, strict=True))
+    )

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from app.config_schema import build_section, read_yaml
 from app.errors import ConfigError
-from app.sim.cell_config import CONFIG_DIR, bounds, build_config, read_yaml
+from app.sim.cell_config import CONFIG_DIR, bounds
 
 DEFAULT_CAMERA_CONFIG = CONFIG_DIR / "camera.yaml"
 MAX_WIDTH_PX = 3840
@@ -81,7 +82,8 @@ def load_camera_config(path: str | Path | None = None) -> CameraConfig:
             is not a proper rotation, or the clip range is empty.
     """
     p = Path(path) if path is not None else DEFAULT_CAMERA_CONFIG
-    cfg = build_config(CameraConfig, read_yaml(p, CameraConfigError), str(p), CameraConfigError)
+    data = read_yaml(p, CameraConfigError, "camera calibration")
+    cfg = build_section(CameraConfig, data, str(p), CameraConfigError)
     r = np.array(cfg.extrinsics.rotation_world_from_camera)
     if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
         raise CameraConfigError(

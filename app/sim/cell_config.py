@@ -4,27 +4,23 @@ The file describes the pybullet world: the table and the cable workspace on it, 
 their plugs, the cables (size, links, mass, friction, damping, bending stiffness), the
 foreground objects, the background clutter, the physics settings and the render's lighting.
 Every key is required; unknown, missing, mistyped and out-of-range keys are refused with a
-one-line :class:`CellConfigError` naming the file and the key. :func:`build_config` is the
-same strict loader for any of these frozen dataclasses (the camera file uses it too).
+one-line :class:`CellConfigError` naming the file and the key (the project's one loader,
+:mod:`app.config_schema`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
 
-import yaml
-
+from app.config_schema import build_section, read_yaml
 from app.errors import ConfigError
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent.parent / "robot_config"
 DEFAULT_CELL_CONFIG = CONFIG_DIR / "cell.yaml"
 
 RGB = tuple[float, float, float]
-T = TypeVar("T")
 
 
 class CellConfigError(ConfigError):
@@ -185,91 +181,6 @@ class CellConfig:
     """Folder of the file the config came from (relative paths in it start there)."""
 
 
-def read_yaml(path: Path, error: type[ConfigError]) -> Any:
-    """The decoded YAML document at ``path``, or ``error`` with a one-line reason."""
-    try:
-        return yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise error(f"{path}: cannot read the file ({exc.strerror})") from exc
-    except yaml.YAMLError as exc:
-        raise error(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from exc
-
-
-def _number(value: Any, kind: type, key: str, source: str, error: type[ConfigError]) -> Any:
-    """``value`` as an int or float, refusing booleans, strings and (for ints) fractions."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise error(f"{source}: '{key}' must be a number, got {value!r}")
-    if kind is int:
-        if not isinstance(value, int):
-            raise error(f"{source}: '{key}' must be an integer, got {value!r}")
-        return value
-    return float(value)
-
-
-def _value(hint: Any, value: Any, key: str, source: str, error: type[ConfigError]) -> Any:
-    """Convert one YAML value to the field's type: a number, a string or a (nested) tuple."""
-    if hint is str:
-        if not isinstance(value, str) or not value:
-            raise error(f"{source}: '{key}' must be a non-empty string, got {value!r}")
-        return value
-    if dataclasses.is_dataclass(hint):
-        return build_config(hint, value, source, error, prefix=f"{key}.")
-    if typing.get_origin(hint) is tuple:
-        args = typing.get_args(hint)
-        if not isinstance(value, list):
-            raise error(f"{source}: '{key}' must be a list, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            if not value:
-                raise error(f"{source}: '{key}' must not be empty")
-            items = [(args[0], v) for v in value]
-        else:
-            if len(value) != len(args):
-                raise error(f"{source}: '{key}' must hold {len(args)} values, got {len(value)}")
-            items = list(zip(args, value, strict=True))
-        return tuple(_value(h, v, f"{key}[{i}]", source, error) for i, (h, v) in enumerate(items))
-    return _number(value, hint, key, source, error)
-
-
-def _numbers(value: Any) -> list[float]:
-    """Every number inside a (nested) tuple value."""
-    if isinstance(value, tuple):
-        return [x for v in value for x in _numbers(v)]
-    return [value]
-
-
-def build_config(
-    cls: type[T], data: Any, source: str, error: type[ConfigError], prefix: str = ""
-) -> T:
-    """Build the frozen dataclass ``cls`` from a decoded YAML mapping, strictly.
-
-    Every field without a default is required; unknown keys, wrong types and values outside
-    a field's ``range`` metadata raise ``error`` naming ``source`` and the dotted key.
-    """
-    if not isinstance(data, dict):
-        what = prefix.rstrip(".") or "the top level"
-        raise error(f"{source}: '{what}' must be a mapping of keys to values")
-    hints = typing.get_type_hints(cls)
-    # fields with a default (``CellConfig.source_dir``) are not read from the file
-    fields = [f for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING]
-    names = [f.name for f in fields]
-    unknown = sorted(set(map(str, data)) - set(names))
-    if unknown:
-        raise error(f"{source}: unknown key '{prefix}{unknown[0]}' (allowed: {', '.join(names)})")
-    kwargs = {}
-    for f in fields:
-        key = f"{prefix}{f.name}"
-        if f.name not in data:
-            raise error(f"{source}: missing key '{key}'")
-        value = _value(hints[f.name], data[f.name], key, source, error)
-        if "range" in f.metadata:
-            lo, hi = f.metadata["range"]
-            bad = [x for x in _numbers(value) if not lo <= x <= hi]
-            if bad:
-                raise error(f"{source}: '{key}' = {bad[0]} is outside [{lo}, {hi}]")
-        kwargs[f.name] = value
-    return cls(**kwargs)
-
-
 def _check(cfg: CellConfig, source: str) -> None:
     """Checks between values: boxes with min < max, a workspace on the table, min <= max."""
     ws, tb, ob = cfg.workspace, cfg.table, cfg.objects
@@ -299,6 +210,8 @@ def load_cell_config(path: str | Path | None = None) -> CellConfig:
             mistyped or out of range.
     """
     p = Path(path) if path is not None else DEFAULT_CELL_CONFIG
-    cfg = build_config(CellConfig, read_yaml(p, CellConfigError), str(p), CellConfigError)
+    cfg = build_section(
+        CellConfig, read_yaml(p, CellConfigError, "cell config"), str(p), CellConfigError
+    )
     _check(cfg, str(p))
     return dataclasses.replace(cfg, source_dir=p.resolve().parent)

@@ -32,9 +32,9 @@ def _write(tmp_path: Path, edit) -> Path:
             "not a rotation",
         ),
         (lambda d: d["clip"].update(near_m=2.0), "'clip.near_m' must be < 'clip.far_m'"),
-        (lambda d: d["image"].update(width_px=5000), "'image.width_px' = 5000 is outside"),
-        (lambda d: d["intrinsics"].update(skew=0.0), "unknown key 'intrinsics.skew'"),
-        (lambda d: d["intrinsics"].pop("fx_px"), "missing key 'intrinsics.fx_px'"),
+        (lambda d: d["image"].update(width_px=5000), "image.width_px: 5000 is outside"),
+        (lambda d: d["intrinsics"].update(skew=0.0), "intrinsics: unknown key(s) skew"),
+        (lambda d: d["intrinsics"].pop("fx_px"), "intrinsics: missing key(s) fx_px"),
     ],
 )
 def test_bad_calibrations_are_refused(tmp_path: Path, edit, words: str) -> None:

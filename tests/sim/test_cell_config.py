@@ -36,21 +36,21 @@ def test_shipped_file_loads_and_matches_the_robot_cell() -> None:
 @pytest.mark.parametrize(
     ("edit", "words"),
     [
-        (lambda d: d["cable"].pop("diameter_m"), "missing key 'cable.diameter_m'"),
-        (lambda d: d["hubs"].update(colour="black"), "unknown key 'hubs.colour'"),
-        (lambda d: d["cable"].update(diameter_m=0.5), "'cable.diameter_m' = 0.5 is outside"),
-        (lambda d: d["simulation"].update(solver_iterations=2.5), "must be an integer"),
-        (lambda d: d["table"].update(colour_rgb=[0.1, 0.1]), "must hold 3 values"),
+        (lambda d: d["cable"].pop("diameter_m"), "cable: missing key(s) diameter_m"),
+        (lambda d: d["hubs"].update(colour="black"), "hubs: unknown key(s) colour"),
+        (lambda d: d["cable"].update(diameter_m=0.5), "cable.diameter_m: 0.5 is outside"),
+        (lambda d: d["simulation"].update(solver_iterations=2.5), "expected an integer"),
+        (lambda d: d["table"].update(colour_rgb=[0.1, 0.1]), "expected 3 values"),
         (
             lambda d: d["table"].update(colour_rgb=[0.1, 0.1, 2.0]),
-            "'table.colour_rgb' = 2.0 is outside",
+            "table.colour_rgb[2]: 2.0 is outside",
         ),
         (lambda d: d["objects"].update(count_min=5, count_max=3), "count_min"),
         (lambda d: d["workspace"].update(x_max_m=1.5), "must lie on the table"),
-        (lambda d: d["cable"].update(mass_per_m_kg="heavy"), "must be a number"),
-        (lambda d: d.pop("render"), "missing key 'render'"),
-        (lambda d: d["robot"].update(urdf_file=3), "'robot.urdf_file' must be a non-empty string"),
-        (lambda d: d["robot"].update(park_left_rad=[0.0] * 6), "must hold 7 values"),
+        (lambda d: d["cable"].update(mass_per_m_kg="heavy"), "expected a number"),
+        (lambda d: d.pop("render"), "missing key(s) render"),
+        (lambda d: d["robot"].update(urdf_file=3), "robot.urdf_file: expected a non-empty string"),
+        (lambda d: d["robot"].update(park_left_rad=[0.0] * 6), "expected 7 values"),
     ],
 )
 def test_bad_files_are_refused_in_one_line(tmp_path: Path, edit, words: str) -> None:
@@ -62,12 +62,12 @@ def test_bad_files_are_refused_in_one_line(tmp_path: Path, edit, words: str) -> 
 
 
 def test_missing_and_malformed_files_are_refused(tmp_path: Path) -> None:
-    with pytest.raises(CellConfigError, match="cannot read"):
+    with pytest.raises(CellConfigError, match="not found"):
         load_cell_config(tmp_path / "nope.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("table: [1, 2\n")
     with pytest.raises(CellConfigError, match="not valid YAML"):
         load_cell_config(bad)
     bad.write_text("- 1\n- 2\n")
-    with pytest.raises(CellConfigError, match="must be a mapping"):
+    with pytest.raises(CellConfigError, match="expected a mapping"):
         load_cell_config(bad)
