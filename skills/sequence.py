@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.backends.backend import ExecutionStatus, RobotBackend
+from app.backends.backend import ExecutionStatus, MotionOutcome, RobotBackend
 from app.robot.kinematics import YumiKinematics
 from app.robot.robot_config import RobotConfig
 from app.robot.safety_gate import check_motion
@@ -49,16 +49,8 @@ class GripperCommand:
 Step = JointTrajectory | GripperCommand
 
 
-@dataclass(frozen=True)
-class SkillOutcome:
-    """How a skill (its planning or its execution) ended, and why."""
-
-    status: ExecutionStatus
-    message: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.status is ExecutionStatus.SUCCESS
+#: How a skill (its planning or its execution) ended, and why: the backends' typed outcome.
+SkillOutcome = MotionOutcome
 
 
 @dataclass(frozen=True)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.errors import TraceError
+from app.robot.kinematics import ARMS
 from app.robot.trajectory import JointTrajectory
 
 log = logging.getLogger(__name__)
@@ -69,6 +70,18 @@ class MotionOutcome:
     @classmethod
     def success(cls) -> MotionOutcome:
         return cls(ExecutionStatus.SUCCESS)
+
+
+def start_refusal(trajectory: JointTrajectory, busy: bool) -> MotionOutcome | None:
+    """Why a backend cannot start ``trajectory`` (a motion is already running, or the arm is
+    not one of the robot's), or None when it can."""
+    if busy:
+        return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
+    if trajectory.arm not in ARMS:
+        return MotionOutcome(
+            ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {trajectory.arm!r}"
+        )
+    return None
 
 
 @dataclass(frozen=True)

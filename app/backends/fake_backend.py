@@ -21,6 +21,7 @@ from app.backends.backend import (
     MotionOutcome,
     MotionStatus,
     RobotBackend,
+    start_refusal,
 )
 from app.backends.factory import register_backend
 from app.robot.kinematics import ARMS, YumiKinematics
@@ -69,12 +70,8 @@ class FakeBackend(RobotBackend):
 
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
         self._check_open()
-        if self._active is not None:
-            return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
-        if trajectory.arm not in ARMS:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {trajectory.arm!r}"
-            )
+        if (refusal := start_refusal(trajectory, busy=self._active is not None)) is not None:
+            return refusal
         self.motions.append(trajectory)
         self._active = trajectory
         self._started_at = self._clock

@@ -45,6 +45,7 @@ from app.backends.backend import (
     MotionOutcome,
     MotionStatus,
     RobotBackend,
+    start_refusal,
 )
 from app.backends.factory import register_backend
 from app.robot.kinematics import (
@@ -231,12 +232,8 @@ class PybulletBackend(RobotBackend):
 
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
         self._check_open()
-        if self._active is not None:
-            return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
-        if trajectory.arm not in ARMS:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {trajectory.arm!r}"
-            )
+        if (refusal := start_refusal(trajectory, busy=self._active is not None)) is not None:
+            return refusal
         if trajectory.positions_rad.ndim != 2 or trajectory.positions_rad.shape[1] != 7:
             return MotionOutcome(
                 ExecutionStatus.PRECONDITION_FAILURE,
