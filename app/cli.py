@@ -62,9 +62,11 @@ def cmd_trace(args: argparse.Namespace) -> int:
     result = perceive(rgb, cfg, starts=args.starts)
     out = _out_dir(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")
-    wants_ridges = args.ridges or args.debug is not None
-    cdt = result.cdt or cable_distance(result.segmentation, (w, h))
-    ridges = ridge_picture(cdt, cfg.plans) if wants_ridges else None
+    ridges = None
+    if args.ridges or args.debug is not None:
+        # The pipeline keeps the distance transform only when it had a point to plan for.
+        cdt = result.cdt or cable_distance(result.segmentation, (w, h))
+        ridges = ridge_picture(cdt, cfg.plans)
     overlay = draw_overlay(rgb, result, ridges if args.ridges else None)
     cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
     if args.debug is not None:
@@ -179,27 +181,11 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
 
 
 def _sim_scene(args: argparse.Namespace) -> tuple:
-    from app.sim.camera import Camera, load_camera_config
-    from app.sim.cell_config import load_cell_config
-    from app.sim.sim_scene import make_sim_scene
+    from app.sim.sim_scene import render_sim_scene
 
     if args.polarity or args.style != "smooth":
         raise TraceError("--polarity and --style are options of the synthetic renderer")
-    camera_cfg = load_camera_config()
-    size = camera_cfg.image
-    if (args.width, args.height) != (size.width_px, size.height_px):
-        factor = args.width / size.width_px
-        if abs(args.height - size.height_px * factor) > 0.5:
-            raise TraceError(
-                f"the cell camera renders {size.width_px}x{size.height_px} or that scaled; "
-                f"{args.width}x{args.height} has another shape"
-            )
-        camera_cfg = Camera(camera_cfg).scaled(factor).cfg
-    image, gt, world = make_sim_scene(
-        args.tier, args.seed, args.clutter, load_cell_config(), camera_cfg
-    )
-    world.close()
-    return image, gt
+    return render_sim_scene(args.tier, args.seed, args.clutter, (args.width, args.height))
 
 
 def cmd_bench_perception(args: argparse.Namespace) -> int:
@@ -232,12 +218,14 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
         raise TraceError(f"--n must be at least 1, got {args.n}")
     cfg = load_robot_config(args.config)
     rows = kinematics_benchmark(args.n, args.seed, cfg)
-    lines = ["| measurement | value |", "|---|---|"]
-    for name, value in rows:
-        shown = f"{100 * value:.1f}%" if name.endswith("fraction") else f"{value:.3f} ms"
-        lines.append(f"| {name.removesuffix('_ms').replace('_', ' ')} | {shown} |")
-    lines.append(f"({args.n} random targets in the workspace box, seed {args.seed})")
-    sys.stdout.write("\n".join(lines) + "\n")
+    shown = [
+        (
+            name.removesuffix("_ms").replace("_", " "),
+            f"{100 * value:.1f}%" if name.endswith("fraction") else f"{value:.3f} ms",
+        )
+        for name, value in rows
+    ]
+    _write_table(shown, f"({args.n} random targets in the workspace box, seed {args.seed})")
     return 0
 
 
@@ -245,12 +233,16 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     """Benchmark the simulated cell: one push's real-time factor, an idle second, a capture."""
     from app.backends.sim_bench import sim_benchmark
 
-    rows = sim_benchmark(args.seed)
-    lines = ["| measurement | value |", "|---|---|"]
-    lines += [f"| {name} | {value:.3f} |" for name, value in rows]
-    lines.append(f"(tier-4 scene of seed {args.seed}; times in seconds)")
-    sys.stdout.write("\n".join(lines) + "\n")
+    rows = [(name, f"{value:.3f}") for name, value in sim_benchmark(args.seed)]
+    _write_table(rows, f"(tier-4 scene of seed {args.seed}; times in seconds)")
     return 0
+
+
+def _write_table(rows: Sequence[tuple[str, str]], footer: str) -> None:
+    """Print a two-column measurement table (markdown) and a footer line."""
+    lines = ["| measurement | value |", "|---|---|"]
+    lines += [f"| {name} | {value} |" for name, value in rows]
+    sys.stdout.write("\n".join([*lines, footer]) + "\n")
 
 
 def _tiers(text: str) -> list[int]:

@@ -97,18 +97,6 @@ def _synthetic_scene(tier: int, seed: int, width: int, height: int, style: str):
     return scene.image, scene.ground_truth
 
 
-def _sim_scene(tier: int, seed: int, clutter: str):
-    from app.sim.camera import load_camera_config
-    from app.sim.cell_config import load_cell_config
-    from app.sim.sim_scene import make_sim_scene
-
-    image, truth, world = make_sim_scene(
-        tier, seed, clutter, load_cell_config(), load_camera_config()
-    )
-    world.close()
-    return image, truth
-
-
 def _progress(done: int, total: int, label: str) -> None:
     if not sys.stderr.isatty():
         return
@@ -168,6 +156,8 @@ def run_perception_bench(
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
         raise TraceError("clutter needs the simulated cell (renderer sim)")
+    if renderer == "sim":
+        from app.sim.sim_scene import render_sim_scene  # pybullet only when it is asked for
 
     if samples_dir and not Path(samples_dir).is_dir():
         raise TraceError(f"{samples_dir}: no such folder")
@@ -184,7 +174,7 @@ def run_perception_bench(
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
             if renderer == "sim":
-                image, truth = _sim_scene(tier, scene_seed, clutter)
+                image, truth = render_sim_scene(tier, scene_seed, clutter)
             else:
                 image, truth = _synthetic_scene(tier, scene_seed, width, height, curve_style)
             gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.scenes import synthetic
-from app.sim.camera import Camera, CameraConfig
-from app.sim.cell_config import CellConfig
+from app.sim.camera import Camera, CameraConfig, load_camera_config
+from app.sim.cell_config import CellConfig, load_cell_config
 from app.sim.ground_truth import scene_ground_truth
 from app.sim.scene_render import render
 from app.sim.world import Hub, ObjectSpec, SimWorld, WorldError
@@ -181,3 +181,24 @@ def make_sim_scene(
     image = render(world, camera, rng, textured=clutter == "background")
     gt = scene_ground_truth(world, camera, tier=tier, seed=seed)
     return image, gt, world
+
+
+def render_sim_scene(
+    tier: int, seed: int, clutter: str, size: tuple[int, int] | None = None
+) -> tuple[np.ndarray, dict]:
+    """:func:`make_sim_scene` with the shipped cell and camera files, the world closed after:
+    (RGB image, ground truth). ``size`` (width, height) renders with the camera scaled to it;
+    it must have the calibrated image's shape."""
+    camera_cfg = load_camera_config()
+    calibrated = (camera_cfg.image.width_px, camera_cfg.image.height_px)
+    if size is not None and tuple(size) != calibrated:
+        factor = size[0] / calibrated[0]
+        if abs(size[1] - calibrated[1] * factor) > 0.5:
+            raise WorldError(
+                f"the cell camera renders {calibrated[0]}x{calibrated[1]} or that scaled; "
+                f"{size[0]}x{size[1]} has another shape"
+            )
+        camera_cfg = Camera(camera_cfg).scaled(factor).cfg
+    image, gt, world = make_sim_scene(tier, seed, clutter, load_cell_config(), camera_cfg)
+    world.close()
+    return image, gt
