@@ -1,5 +1,8 @@
-"""Fixtures of the backend tests: the shipped robot config, fresh kinematics, a fake behind
+"""Fixtures of the backend tests: the robot tests' config and kinematics, and a fake behind
 the gate."""
+
+# Fixtures imported from another conftest are used by parameter name (pytest injects them).
+# ruff: noqa: F811
 
 from __future__ import annotations
 
@@ -8,18 +11,8 @@ import pytest
 from app.backends.fake_backend import FakeBackend
 from app.backends.gated_backend import GatedBackend
 from app.robot.kinematics import ARMS, YumiKinematics
-from app.robot.robot_config import RobotConfig, load_robot_config
-
-
-@pytest.fixture(scope="session")
-def cfg() -> RobotConfig:
-    return load_robot_config()
-
-
-@pytest.fixture
-def kin(cfg: RobotConfig) -> YumiKinematics:
-    """Both arms at their nominal posture, grippers closed."""
-    return YumiKinematics(cfg)
+from app.robot.robot_config import RobotConfig
+from tests.robot.conftest import cfg, kin  # noqa: F401  (the robot tests' fixtures, shared)
 
 
 @pytest.fixture

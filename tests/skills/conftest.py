@@ -1,6 +1,9 @@
 """Fixtures and helpers of the skill tests: config, kinematics, a gated fake backend, an
 affine pixel-to-table projection and checks on planned sequences."""
 
+# Fixtures imported from another conftest are used by parameter name (pytest injects them).
+# ruff: noqa: F811
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -8,12 +11,11 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
-from app.backends.fake_backend import FakeBackend
-from app.backends.gated_backend import GatedBackend
-from app.robot.kinematics import ARMS, YumiKinematics
-from app.robot.robot_config import RobotConfig, load_robot_config
+from app.robot.kinematics import YumiKinematics
+from app.robot.robot_config import RobotConfig
 from app.robot.safety_gate import check_motion
 from skills.sequence import SkillPlan
+from tests.backends.conftest import cfg, fake, gated, kin  # noqa: F401  (shared fixtures)
 
 #: Metres per pixel of the fake camera.
 SCALE_M = 0.0005
@@ -30,30 +32,9 @@ class AffineProjection:
         return (0.45 - y) / SCALE_M, (0.55 - x) / SCALE_M
 
 
-@pytest.fixture(scope="session")
-def cfg() -> RobotConfig:
-    return load_robot_config()
-
-
-@pytest.fixture
-def kin(cfg: RobotConfig) -> YumiKinematics:
-    """Both arms at their nominal posture, grippers closed."""
-    return YumiKinematics(cfg)
-
-
 @pytest.fixture
 def projection() -> AffineProjection:
     return AffineProjection()
-
-
-@pytest.fixture
-def fake(kin: YumiKinematics) -> FakeBackend:
-    return FakeBackend({arm: kin.arm_joints(arm) for arm in ARMS})
-
-
-@pytest.fixture
-def gated(fake: FakeBackend, kin: YumiKinematics, cfg: RobotConfig) -> GatedBackend:
-    return GatedBackend(fake, kin, cfg)
 
 
 def assert_chained_and_gated(plan: SkillPlan, kin: YumiKinematics, cfg: RobotConfig) -> None:
