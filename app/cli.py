@@ -17,12 +17,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
 
 logger = logging.getLogger("trace")
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SAMPLE = REPO_ROOT / "samples" / "tier3_seed12.jpg"
 
 
 def _parse_point(text: str) -> tuple[float, float]:
@@ -370,19 +370,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_bench_sim)
+
+    add_episode_commands(sub)
     return parser
+
+
+def _with_default_command(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``episode`` put in when it names no command: ``python run.py`` and
+    ``python run.py --tier 2 --gui`` run an episode."""
+    tokens = list(argv)
+    commands = set()
+    for action in parser._subparsers._group_actions:
+        commands |= set(getattr(action, "choices", {}) or {})
+    if any(t in commands for t in tokens) or any(t in ("-h", "--help") for t in tokens):
+        return tokens
+    top = [t for t in tokens if t in ("-v", "--verbose")]
+    return top + ["episode"] + [t for t in tokens if t not in ("-v", "--verbose")]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser.parse_args(_with_default_command(parser, argv))
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
-    if args.command is None:
-        # Until the closed-loop episode lands, the main job traces the sample the repo ships.
-        args = parser.parse_args(["trace", str(DEFAULT_SAMPLE)])
     started = time.perf_counter()
     try:
         code = args.func(args)

@@ -175,6 +175,66 @@ class PlanConfig:
 
 
 @dataclass(frozen=True)
+class ObjectsConfig:
+    """Foreground objects lying on the cables, and which cables they hide
+    (app/perception/objects.py)."""
+
+    work_cable_width_px: float = bounded(
+        1.5,
+        12.0,
+        "objects are looked for on a copy shrunk by a whole factor, to cables about this wide",
+    )
+    fallback_width_long_side_share: float = bounded(
+        0.0005,
+        0.05,
+        "with no cable in the image, a cable width is taken as this share of the long side",
+    )
+    smooth_sigma_widths: float = bounded(
+        0.0, 2.0, "Gaussian smoothing of the colour image before it is compared with the table"
+    )
+    table_window_fraction: float = bounded(
+        0.05, 1.0, "the table's colour is a median over windows this share of the long side"
+    )
+    min_difference_spread_ratio: float = bounded(
+        1.0,
+        50.0,
+        "a pixel differs from the table when its colour distance is this many times the "
+        "table's typical distance (noise and texture)",
+    )
+    min_difference_levels: float = bounded(
+        0.0, 255.0, "and at least this colour distance (RGB, grey levels)"
+    )
+    opening_widths: float = bounded(
+        2.0, 50.0, "an object contains a disc this wide (removes cables, even several abreast)"
+    )
+    min_area_widths2: float = bounded(
+        0.0, 100000.0, "an object covers at least this area, in square cable widths"
+    )
+    max_area_fraction: float = bounded(0.001, 1.0, "an object covers at most this image share")
+    hub_margin_widths: float = bounded(
+        0.0, 50.0, "nothing within this distance of a hub is an object (the hub and its plugs)"
+    )
+    hub_like_min_rectangularity: float = bounded(
+        0.3,
+        1.0,
+        "a region darker than the table that fills at least this share of its rectangle is a "
+        "hub the hub stage missed, not an object",
+    )
+    max_edge_share: float = bounded(
+        0.0,
+        1.0,
+        "just outside an object the table is back to its own colour: the ring's median "
+        "distance is at most this share of the object's (a blotch of the table fades out)",
+    )
+    occlusion_ring_widths: float = bounded(
+        0.2, 20.0, "a cable enters an object when cable pixels lie this close outside it"
+    )
+    occlusion_near_widths: float = bounded(
+        0.0, 20.0, "a trace that comes this close to an object (or ends there) runs under it"
+    )
+
+
+@dataclass(frozen=True)
 class PerceptionConfig:
     """All perception settings; load with :func:`load_perception_config`."""
 
@@ -183,6 +243,7 @@ class PerceptionConfig:
     tracer: TracerConfig
     divergence: DivergenceConfig
     plans: PlanConfig
+    objects: ObjectsConfig
 
 
 def _merge(base: Any, override: Any, where: str) -> Any:

@@ -118,3 +118,38 @@ plans:
   dilation_window_widths: 16.0
   # the gripper goes down within this distance of the cluster point [1..100]
   dilation_search_radius_widths: 8.0
+
+objects:
+  # objects are looked for on a copy shrunk by a whole factor, to cables about this wide
+  # [1.5..12]
+  work_cable_width_px: 4.0
+  # with no cable in the image, a cable width is taken as this share of the image's long
+  # side [0.0005..0.05]
+  fallback_width_long_side_share: 0.0047
+  # Gaussian smoothing of the colour image before it is compared with the table [0..2]
+  smooth_sigma_widths: 0.3
+  # the table's colour is a median over windows this share of the long side [0.05..1]
+  table_window_fraction: 0.25
+  # a pixel differs from the table when its colour distance is this many times the table's
+  # typical distance (noise and texture) [1..50]
+  min_difference_spread_ratio: 4.0
+  # and at least this colour distance (RGB, grey levels) [0..255]
+  min_difference_levels: 10.0
+  # an object contains a disc this wide (removes cables, even several abreast) [2..50]
+  opening_widths: 4.0
+  # an object covers at least this area, in square cable widths [0..100000]
+  min_area_widths2: 12.0
+  # an object covers at most this image share [0.001..1]
+  max_area_fraction: 0.25
+  # nothing within this distance of a hub is an object (the hub and its plugs) [0..50]
+  hub_margin_widths: 5.0
+  # a region darker than the table that fills at least this share of its rectangle is a hub
+  # the hub stage missed, not an object [0.3..1]
+  hub_like_min_rectangularity: 0.8
+  # just outside an object the table is back to its own colour: the ring's median distance
+  # is at most this share of the object's (a blotch of the table fades out) [0..1]
+  max_edge_share: 0.4
+  # a cable enters an object when cable pixels lie this close outside it [0.2..20]
+  occlusion_ring_widths: 2.0
+  # a trace that comes this close to an object (or ends there) runs under it [0..20]
+  occlusion_near_widths: 2.0

@@ -131,3 +131,7 @@ skills:
   grasp_clearance_m: 0.0015
   # a grasped object is carried this far above its own height [0..0.2]
   lift_clearance_m: 0.03
+  # the overhead image gives no depth, so every object is grasped as if it were this tall: at
+  # half this height above the table, which lies within every object at least this tall (the
+  # cell's objects are 15-40 mm), and carried clear of the tallest [0.005..0.2]
+  declutter_object_height_m: 0.015

@@ -1,5 +1,6 @@
 """Home: a joint move of one arm to its nominal posture (``robot.yaml``), out of the camera's
-view of the workspace's middle."""
+view of the workspace's middle; after a failed primitive (the arm stopped low, among the
+cables), a straight lift to the approach height first."""
 
 from __future__ import annotations
 
@@ -27,6 +28,25 @@ class MoveHome:
             )
         builder = SequenceBuilder(self.kin, self.cfg, arm)
         try:
+            builder.joint_move(self.kin.nominal(arm), "home")
+        except PlanningError as exc:
+            return SkillPlan.failure(self.name, exc.status, exc.message, arm)
+        return builder.plan(self.name)
+
+    def plan_recovery(self, arm: str) -> SkillPlan:
+        """Home from wherever ``arm`` stopped: a straight line up to the approach height when
+        the TCP is below it (a contact move, as the arm may be among the cables), then the
+        joint move home."""
+        if arm not in ARMS:
+            return SkillPlan.failure(
+                self.name, ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {arm!r}"
+            )
+        builder = SequenceBuilder(self.kin, self.cfg, arm)
+        approach_z = self.cfg.free_floor_z_m + self.cfg.skills.approach_clearance_m
+        tcp = self.kin.tcp_pose(arm, builder.q).position
+        try:
+            if tcp[2] < approach_z:
+                builder.line_move([tcp[0], tcp[1], approach_z], "lift", contact=True)
             builder.joint_move(self.kin.nominal(arm), "home")
         except PlanningError as exc:
             return SkillPlan.failure(self.name, exc.status, exc.message, arm)

@@ -601,15 +601,6 @@ def test_help_lists_the_subcommands(capsys: pytest.CaptureFixture[str]) -> None:
         assert sub in text
 
 
-def test_no_arguments_runs_the_main_job() -> None:
-    """CONTRACTS §5: ``python run.py`` alone does the main job, without arguments or network."""
-    proc = run_cli()
-    assert proc.returncode == 0, proc.stderr
-    assert "Traceback" not in proc.stdout + proc.stderr
-    assert "error" not in proc.stderr.lower(), proc.stderr
-    assert proc.stdout.strip(), "the main job says nothing about what it did"
-
-
 def test_bench_robot_prints_ik_and_planning_times(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench-robot", "--n", "5", "--seed", "1"]) == 0
     out = capsys.readouterr().out

@@ -54,6 +54,9 @@ class ExecutionStatus(enum.Enum):
     EXECUTION_FAILURE = "execution failure"
     #: stopped on request
     CANCELLED = "cancelled"
+    #: the backend cannot go on (lost connection, emergency stop, motors off): nothing more is
+    #: sent until the user restarts
+    BACKEND_FAULT = "backend fault"
 
 
 @dataclass(frozen=True)

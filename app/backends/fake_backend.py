@@ -5,7 +5,7 @@ moves the arm to the trajectory's last sample at once (``timed=False``), or alon
 as :meth:`FakeBackend.step` advances the clock (``timed=True``), so that polling, cancelling
 and timeouts can be tested. :meth:`FakeBackend.fail_next_motion` makes the next motion fail
 halfway (EXECUTION_FAILURE, the arm left at its middle sample). :meth:`FakeBackend.capture_image`
-returns the image it was given.
+returns the image it was given (or was last shown, :meth:`FakeBackend.show`).
 """
 
 from __future__ import annotations
@@ -59,6 +59,10 @@ class FakeBackend(RobotBackend):
         self._closed = False
         self.motions: list[JointTrajectory] = []
         self.gripper_commands: list[tuple[str, float]] = []
+
+    def show(self, image: np.ndarray) -> None:
+        """Make the next captures return ``image`` (a scene that changed)."""
+        self._image = image.copy()
 
     def fail_next_motion(self, message: str = "simulated controller fault") -> None:
         """Make the next motion stop halfway and end EXECUTION_FAILURE with ``message``."""

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
+from app.progress import show_progress
 
 logger = logging.getLogger(__name__)
 
@@ -95,17 +95,6 @@ def _synthetic_scene(tier: int, seed: int, width: int, height: int, style: str):
 
     scene = render_scene(tier_spec(tier, width=width, height=height, curve_style=style), seed)
     return scene.image, scene.ground_truth
-
-
-def _progress(done: int, total: int, label: str) -> None:
-    if not sys.stderr.isatty():
-        return
-    width = 30
-    filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
 
 
 def _format_table(rows: list[RowStats]) -> str:
@@ -181,7 +170,7 @@ def run_perception_bench(
             pct = row.add(gt, perceive(image, cfg))
             logger.info("tier %d seed %d: %.1f%%", tier, scene_seed, pct)
             done += 1
-            _progress(done, total, "bench")
+            show_progress(done, total, "bench")
         rows.append(row)
     if samples_dir:
         row = RowStats(name=f"samples: {Path(samples_dir).name}")

@@ -26,7 +26,7 @@ from app.errors import TraceError
 logger = logging.getLogger(__name__)
 
 MAX_WIDTH_PX = 1280
-MAX_PNG_BYTES = 1_000_000
+MAX_PNG_BYTES = 300_000
 JPEG_QUALITY = 85
 
 

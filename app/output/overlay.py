@@ -1,9 +1,10 @@
 """The overlay picture: the image with each cable in its own colour, hubs outlined, connectors
 numbered, a marker where each trace stopped (a ring at a connector, a cross elsewhere), the
-divergence points (an orange diamond for a tangential crossing, a magenta ring for a cluster)
-and their plans: a Divergence Push as a cyan arrow along its path from the start dot, a Cluster
-Dilation as a cyan cross at p* with a ring of its clearance, and optionally the ridges of the
-Cable Distance Transform in green."""
+divergence points (an orange diamond for a tangential crossing, a magenta ring for a cluster),
+the foreground objects (yellow and black outlines, thicker and labelled with the traces they
+hide where they hide some) and the divergence points' plans: a Divergence Push as a cyan arrow
+along its path from the start dot, a Cluster Dilation as a cyan cross at p* with a ring of its
+clearance, and optionally the ridges of the Cable Distance Transform in green."""
 
 from __future__ import annotations
 
@@ -29,6 +30,30 @@ def palette(n: int) -> list[tuple[int, int, int]]:
 
 PLAN_COLOUR = (0, 230, 255)
 RIDGE_COLOUR = (60, 255, 120)
+# Objects are outlined in yellow with a black core line, which tells them from the traces
+# whatever palette() gives (its sixth colour is a yellow-orange); an object that hides a cable
+# is drawn thicker and labelled with the traces it hides.
+OBJECT_COLOUR = (255, 235, 0)
+
+
+def _draw_objects(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for obj in result.objects:
+        pts = np.round(obj.polygon).astype(np.int32).reshape(-1, 1, 2)
+        hides = bool(obj.occludes) or obj.hides_cable
+        line = max(2, int(round((3.0 if hides else 1.5) * unit)))
+        cv2.polylines(out, [pts], True, OBJECT_COLOUR, line + 2, cv2.LINE_AA)
+        cv2.polylines(out, [pts], True, (0, 0, 0), max(1, line // 2), cv2.LINE_AA)
+        label = f"obj {obj.id}"
+        if obj.occludes:
+            label += " hides " + ",".join(str(t) for t in obj.occludes)
+        elif obj.hides_cable:
+            label += " hides a cable"
+        top = obj.polygon[np.argmin(obj.polygon[:, 1])]
+        org = (int(round(top[0] - 20 * unit)), max(int(12 * unit), int(round(top[1] - 6 * unit))))
+        cv2.putText(
+            out, label, org, font, 0.55 * unit, OBJECT_COLOUR, max(1, int(1.5 * unit)), cv2.LINE_AA
+        )
 
 
 def _draw_plans(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
@@ -87,6 +112,7 @@ def draw_overlay(
             max(1, int(2 * unit)),
             cv2.LINE_AA,
         )
+    _draw_objects(out, result, unit)
     colours = palette(max(1, len(result.cables)))
     for cable, colour in zip(result.cables, colours, strict=False):
         pts = np.round(cable.path).astype(np.int32).reshape(-1, 1, 2)

@@ -3,8 +3,10 @@
 Beyond the contract's fields (which are all present, with the contract's names and meanings),
 each cable carries ``stop`` (why its trace ended), each connector ``paired`` (false for a
 connector whose cable could not be paired, e.g. the odd one out), each divergence point its
-``plan`` (below), and the top level ``cable_width_px``, ``polarity`` and ``warnings``. Readers
-of the contract can ignore them.
+``plan`` (below), each object its ``centre``, ``short_axis`` (unit vector along its short side),
+side lengths ``short_side_px`` / ``long_side_px`` and ``hides_cable`` (a cable enters it,
+whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity`` and
+``warnings``. Readers of the contract can ignore them.
 
 A divergence point's ``plan``, in image pixels like everything else:
 
@@ -134,7 +136,19 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
             }
             for d, plan in zip(result.divergence_points, result.plans, strict=True)
         ],
-        "objects": [],
+        "objects": [
+            {
+                "id": o.id,
+                "polygon": _path(o.polygon),
+                "occludes": list(o.occludes),
+                "hides_cable": o.hides_cable,
+                "centre": _xy(o.centre_xy),
+                "short_axis": [_r(o.short_axis[0], 4), _r(o.short_axis[1], 4)],
+                "short_side_px": _r(o.short_side_px),
+                "long_side_px": _r(o.long_side_px),
+            }
+            for o in result.objects
+        ],
         "timing_s": {
             "total": _r(result.timing_s["total"], 4),
             "per_cable": _r(result.timing_s["per_cable"], 4),

@@ -1,5 +1,6 @@
 """The perception pipeline: image -> segmentation -> hubs -> connectors -> traces -> pairs ->
-divergence points -> the motion plan (in pixels) for each point.
+divergence points -> the motion plan (in pixels) for each point; and the foreground objects
+lying on the cables, with the traces each one hides.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
 the image alone.
@@ -26,6 +27,7 @@ from app.perception.connectors import (
 from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
 from app.perception.motion_plans import MotionPlan, plan_for
+from app.perception.objects import SceneObject, detect_objects, mark_occlusions
 from app.perception.pairing import CableResult, pair_traces
 from app.perception.segmentation import CableMask, segment_cables
 from app.perception.tracer import CableTracer
@@ -53,6 +55,8 @@ class PerceptionResult:
     segmentation: CableMask
     # The Cable Distance Transform, when there was a divergence point to plan for.
     cdt: CableDistance | None = None
+    # Foreground objects lying on the cables, each with the traces it hides part of.
+    objects: tuple[SceneObject, ...] = ()
 
     @property
     def paired_connectors(self) -> set[int]:
@@ -127,11 +131,19 @@ def perceive(
             warnings.append(msg + plan.reason)
             logger.info(warnings[-1])
     t6 = time.perf_counter()
+
+    # Foreground objects, from the image whether or not cables or starts were found. With
+    # given starts no hubs were looked for: they are found here, so as not to become objects.
+    object_hubs = hubs if not starts else detect_hubs(seg, cfg.hubs)
+    objects = detect_objects(rgb, seg, object_hubs, cfg.objects)
+    objects = mark_occlusions(objects, traces, seg, cfg.objects)
+    t7 = time.perf_counter()
     timing["pairing"] = t4 - t3
     timing["divergence"] = t5 - t4
     timing["plans"] = t6 - t5
     timing["analysis"] = t6 - t3
-    timing["total"] = t6 - t0
+    timing["objects"] = t7 - t6
+    timing["total"] = t7 - t0
     if len(connectors) % 2 == 1 and not starts:
         warnings.append(f"odd number of connectors ({len(connectors)}): one cannot be paired")
     result = PerceptionResult(
@@ -149,6 +161,7 @@ def perceive(
         warnings=tuple(warnings),
         segmentation=seg,
         cdt=cdt,
+        objects=objects,
     )
     timing["per_cable"] = timing["total"] / max(1, result.estimated_cables)
     return result

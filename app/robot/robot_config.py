@@ -178,6 +178,9 @@ class SkillsConfig:
     lift_clearance_m: float = bounded(
         0.0, 0.2, "a grasped object is carried this far above its own height"
     )
+    declutter_object_height_m: float = bounded(
+        0.005, 0.2, "the image has no depth: every object is grasped as if this tall"
+    )
 
 
 @dataclass(frozen=True)

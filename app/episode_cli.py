@@ -1,0 +1,172 @@
+"""The closed-loop commands of ``run.py``: ``episode`` (the main job), ``tree`` and ``bench``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from app.errors import TraceError
+
+logger = logging.getLogger("trace")
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+CLUTTER = ("none", "foreground", "background")
+
+
+def _config(args: argparse.Namespace):
+    from app.tree.tree_config import load_trace_config
+
+    return load_trace_config(args.config, args.robot_config, args.tree_config)
+
+
+def _step_line(record) -> str:
+    """One line per step: its score and the primitive it ran."""
+    pct = "n/a" if record.percent is None else f"{record.percent:.1f}%"
+    action = record.action
+    if action is None or action.primitive is None:
+        what = "no primitive"
+    else:
+        outcome = "done" if action.outcome and action.outcome.ok else "FAILED"
+        where = f"({action.target_xy[0]:.0f}, {action.target_xy[1]:.0f})"
+        what = f"{action.primitive.value} at {where} by the {action.arm} arm: {outcome}"
+        if action.outcome and not action.outcome.ok:
+            what += f" ({action.outcome.message})"
+        what += f"; {action.why}"
+    refused = len(action.refusals) if action is not None else 0
+    extra = f"; {refused} candidate(s) refused" if refused else ""
+    return f"step {record.index}: {pct} correct; {what}{extra}"
+
+
+def cmd_episode(args: argparse.Namespace) -> int:
+    """One closed-loop episode in the simulated cell; writes the run folder."""
+    from app.tree.sim_episode import SimEpisodeSpec, run_sim_episode
+
+    config = _config(args)
+    spec = SimEpisodeSpec(args.tier, args.seed, args.clutter)
+    out = (
+        Path(args.out)
+        if args.out
+        else (REPO_ROOT / "runs" / f"episode-tier{args.tier}-seed{args.seed}-{args.clutter}")
+    )
+    sys.stdout.write(f"{spec.title}: laying out and settling the scene...\n")
+    sys.stdout.flush()
+
+    def show_tree(text: str) -> None:
+        if not args.quiet_tree:
+            sys.stdout.write(text + "\n")
+            sys.stdout.flush()
+
+    def show_step(record) -> None:
+        sys.stdout.write(_step_line(record) + "\n")
+        sys.stdout.flush()
+
+    episode = run_sim_episode(spec, config, out, gui=args.gui, display=show_tree, on_step=show_step)
+    m = episode.metrics
+    assert m is not None
+    prim = m["primitives"]
+    rows = [
+        (
+            "scene",
+            f"tier {args.tier}, seed {args.seed}, {args.clutter} clutter, "
+            f"{episode.scene['cables']} cables, {episode.scene['crossings']} crossings "
+            f"({episode.scene['tangential_crossings']} tangential), "
+            f"{episode.scene['objects']} objects",
+        ),
+        ("initial percent correct", f"{m['initial_percent']}"),
+        ("final percent correct", f"{m['final_percent']}"),
+        ("all cables correct", "yes" if m["all_correct"] else "no"),
+        (
+            "primitives",
+            f"declutter {prim['declutter']}, dilation {prim['dilation']}, push {prim['push']}",
+        ),
+        ("steps", str(m["steps"])),
+        ("ended", f"{m['ended']}: {m['end_message']}"),
+        ("time", f"{m['wall_s']} s wall, {m['sim_s']} s simulated"),
+    ]
+    sys.stdout.write("\n| | |\n|---|---|\n")
+    for name, value in rows:
+        sys.stdout.write(f"| {name} | {value} |\n")
+    sys.stdout.write(f"\nwrote {out} (open {out / 'report.html'})\n")
+    return 0 if m["ended"] != "fault" else 1
+
+
+def cmd_tree(args: argparse.Namespace) -> int:
+    """Print the tree (and render it to a file) without running it."""
+    from app.output.tree_render import tree_dot, tree_text, write_tree_files
+    from app.tree.root import create_root
+
+    root = create_root(_config(args))
+    sys.stdout.write(tree_text(root, show_status=False) + "\n")
+    if args.render:
+        target = Path(args.render)
+        if target.suffix in (".svg", ".png"):
+            written = write_tree_files(root, target.parent, target.stem)
+            if target not in written:
+                raise TraceError(
+                    f"cannot render {target}: graphviz's 'dot' is not installed; wrote "
+                    + ", ".join(str(p) for p in written)
+                )
+        else:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_text(tree_dot(root))
+        sys.stdout.write(f"wrote {target}\n")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Seeded episodes per tier; bench.json, bench.md, bench.png."""
+    from app.output.bench_chart import bench_markdown
+    from app.tree.episode_bench import parse_tiers, run_episode_bench
+
+    tiers = parse_tiers(args.tiers)
+    out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"bench-{args.clutter}"
+    bench = run_episode_bench(
+        tiers,
+        args.per_tier,
+        args.clutter,
+        args.seed,
+        args.workers,
+        out,
+        (args.config, args.robot_config, args.tree_config),
+    )
+    sys.stdout.write(bench_markdown(bench) + "\n")
+    sys.stdout.write(f"wrote {out / 'bench.json'}, bench.md, bench.png, trials.json\n")
+    return 0
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="a perception YAML overriding robot_config/perception.yaml")
+    p.add_argument("--robot-config", help="a robot YAML instead of robot_config/robot.yaml")
+    p.add_argument("--tree-config", help="a tree YAML instead of robot_config/tree.yaml")
+
+
+def add_episode_commands(sub) -> None:
+    """The ``episode``, ``tree`` and ``bench`` subcommands."""
+    p = sub.add_parser(
+        "episode", help="one closed-loop episode in the simulated cell (the default command)"
+    )
+    p.add_argument("--tier", type=int, choices=(1, 2, 3, 4), default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--clutter", choices=CLUTTER, default="foreground")
+    p.add_argument("--gui", action="store_true", help="show pybullet's window")
+    p.add_argument("--out", help="run folder (default: runs/episode-tier<T>-seed<S>-<clutter>)")
+    p.add_argument("--quiet-tree", action="store_true", help="do not print the tree as it changes")
+    _add_config_options(p)
+    p.set_defaults(func=cmd_episode)
+
+    p = sub.add_parser("tree", help="print the behaviour tree (and render it) without running it")
+    p.add_argument("--render", metavar="FILE", help="write FILE: .dot, or .svg/.png (graphviz)")
+    _add_config_options(p)
+    p.set_defaults(func=cmd_tree)
+
+    p = sub.add_parser("bench", help="closed-loop episodes per tier, measured like the paper")
+    p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
+    p.add_argument("--per-tier", type=int, default=5)
+    p.add_argument("--clutter", choices=CLUTTER, default="none")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    p.add_argument("--out", help="output folder (default: runs/bench-<clutter>)")
+    _add_config_options(p)
+    p.set_defaults(func=cmd_bench)

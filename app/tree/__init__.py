@@ -1,0 +1,1 @@
+"""The TRACE application: the behaviour tree, its episodes and their benchmark."""

@@ -1,0 +1,335 @@
+"""What a step acts on, when there is more than one candidate: the tree's stated rules.
+
+**Declutter** (an object hides part of a cable): the objects that hide the most traces go
+first (ties: the larger object). One declutter takes up to ``objects_per_declutter`` objects,
+one per arm, one after the other (the backends run one motion at a time). An object is
+grasped across its short side at its centre and dropped at the free spot of the reachable
+workspace that lies farthest from every cable, hub and other object (and at least
+``drop_clearance_widths`` from them), found on the image alone.
+
+**Divergence points**, in this order:
+1. the point that unblocks the most unresolved traces (those that pass within
+   ``unblock_radius_widths`` of it);
+2. then the one tried less often so far (a fresh place before a place tried already);
+3. then clusters before tangential crossings (a spread cluster frees several crossings);
+4. then the plan with more clearance for the gripper, then by position (deterministic).
+A point is skipped when perception has no plan for it, when the same primitive ran within
+``same_place_widths`` of it and changed nothing (or ran there ``attempts_per_place`` times),
+or when its skill cannot be planned (no IK, refused by the safety gate); the first one left is
+the step's action, and every skipped one is recorded with the reason.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from app.perception.cable_distance import NoPlan
+from app.perception.dilation_plan import DilationPlan
+from app.perception.divergence import DivergenceKind, DivergencePoint
+from app.perception.objects import SceneObject
+from app.perception.pipeline import PerceptionResult
+from app.perception.push_plan import PushPlan
+from app.robot.kinematics import FINGER_RANGE_M
+from app.robot.robot_config import RobotConfig
+from app.tree.episode_state import (
+    ActionChoice,
+    AttemptMemory,
+    DeclutterTarget,
+    Primitive,
+    Refusal,
+)
+from app.tree.tree_config import TreeConfig
+from skills.cluster_dilation import ClusterDilation
+from skills.divergence_push import DivergencePush
+from skills.pick_and_place import PickAndPlace
+from skills.projection import TableProjection
+from skills.sequence import SkillPlan
+
+log = logging.getLogger(__name__)
+
+#: An object must be this much narrower than the open gripper (both fingers) to be grasped.
+_GRASP_MARGIN_M = 0.004
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    point: DivergencePoint
+    plan: PushPlan | DilationPlan
+    primitive: Primitive
+    unblocks: int
+    tried: int
+    clearance_px: float
+
+    @property
+    def order(self) -> tuple:
+        return (
+            -self.unblocks,
+            self.tried,
+            0 if self.primitive is Primitive.DILATION else 1,
+            -self.clearance_px,
+            self.point.xy[1],
+            self.point.xy[0],
+        )
+
+
+def _xy(p: Sequence[float]) -> tuple[float, float]:
+    return float(p[0]), float(p[1])
+
+
+def unresolved_traces(result: PerceptionResult) -> list:
+    """The traces whose start connector is in no resolved pair."""
+    paired = result.paired_connectors
+    return [t for t in result.traces if t.start_connector not in paired]
+
+
+def is_consistent(result: PerceptionResult) -> tuple[bool, str]:
+    """Whether every cable is traced from connector to connector with consistent pairs (every
+    connector in a resolved pair, no divergence point left, and, where hubs were found, each
+    pair joining two different hubs), and a sentence saying so or what is left."""
+    n = len(result.connectors)
+    if n == 0:
+        return False, "no connector found in the image"
+    unpaired = n - len(result.paired_connectors)
+    if unpaired:
+        return False, f"{unpaired} of {n} connectors not in a resolved pair"
+    if result.divergence_points:
+        return False, f"{len(result.divergence_points)} divergence point(s) left"
+    hub_of = {c.id: c.hub for c in result.connectors}
+    for cab in result.cables:
+        a, b = cab.connectors
+        if hub_of.get(a) is not None and hub_of.get(a) == hub_of.get(b):
+            return False, f"cable {cab.id} joins two connectors of the same hub"
+    return True, f"every pair resolved and consistent ({n // 2} cables)"
+
+
+def _candidates(
+    result: PerceptionResult, memory: AttemptMemory, cfg: TreeConfig
+) -> tuple[list[_Candidate], list[Refusal]]:
+    width = max(result.cable_width_px, 1.0)
+    radius = cfg.unblock_radius_widths * width
+    place = cfg.same_place_widths * width
+    open_traces = unresolved_traces(result)
+    candidates: list[_Candidate] = []
+    refusals: list[Refusal] = []
+    for point, plan in zip(result.divergence_points, result.plans, strict=True):
+        primitive = Primitive.DILATION if point.kind is DivergenceKind.CLUSTER else Primitive.PUSH
+        xy = _xy(point.xy)
+        if isinstance(plan, NoPlan):
+            refusals.append(Refusal(primitive, xy, f"no plan in the image: {plan.reason}"))
+            continue
+        why_not = memory.why_not_again(primitive, xy, place, cfg.attempts_per_place)
+        if why_not is not None:
+            refusals.append(Refusal(primitive, xy, why_not))
+            continue
+        d = np.asarray(xy)
+        unblocks = sum(
+            len(t.path) > 0 and float(np.min(np.linalg.norm(t.path - d, axis=1))) <= radius
+            for t in open_traces
+        )
+        tried = sum(
+            a.primitive is primitive and float(np.hypot(*(np.asarray(a.target_xy) - d))) <= place
+            for a in memory.attempts
+        )
+        clearance = plan.clearance_px if isinstance(plan, DilationPlan) else plan.start_clearance_px
+        candidates.append(_Candidate(point, plan, primitive, unblocks, tried, clearance))
+    candidates.sort(key=lambda c: c.order)
+    return candidates, refusals
+
+
+def choose_divergence_action(
+    result: PerceptionResult,
+    memory: AttemptMemory,
+    cfg: TreeConfig,
+    push: DivergencePush,
+    dilation: ClusterDilation,
+    projection: TableProjection,
+) -> tuple[ActionChoice | None, tuple[Refusal, ...]]:
+    """The first divergence point, in the module's order, whose skill plans; with every
+    candidate refused on the way (all of them when none plans)."""
+    candidates, refusals = _candidates(result, memory, cfg)
+    for c in candidates:
+        xy = _xy(c.point.xy)
+        if isinstance(c.plan, PushPlan):
+            skill_plan = push.plan(c.plan, projection)
+        else:
+            skill_plan = dilation.plan(c.plan, projection)
+        if not skill_plan.ok:
+            message = f"{skill_plan.outcome.status.value}: {skill_plan.outcome.message}"
+            refusals.append(Refusal(c.primitive, xy, message))
+            continue
+        a, b = c.point.traces
+        why = (
+            f"{c.point.kind.value} point of traces {a} and {b} (density {c.point.density}): "
+            f"unblocks {c.unblocks} unresolved trace(s)"
+            + (f", tried {c.tried} time(s) here before" if c.tried else "")
+        )
+        return ActionChoice(c.primitive, xy, why, skill_plan, tuple(refusals)), tuple(refusals)
+    return None, tuple(refusals)
+
+
+def _obstacles(
+    result: PerceptionResult, objects: Sequence[SceneObject], skip: set[int]
+) -> tuple[np.ndarray, float]:
+    """Working-scale obstacle mask (cables, hubs, objects not in ``skip``) and its scale."""
+    seg = result.segmentation
+    scale = seg.scale if seg.mask.size else 1.0
+    if seg.mask.size:
+        blocked = seg.mask.astype(np.uint8).copy()
+    else:
+        blocked = np.zeros(
+            (max(1, round(result.height * scale)), max(1, round(result.width * scale))), np.uint8
+        )
+    for hub in result.hubs:
+        x0, y0, x1, y1 = (v * scale for v in hub.box)
+        cv2.rectangle(blocked, (int(x0), int(y0)), (int(np.ceil(x1)), int(np.ceil(y1))), 1, -1)
+    for obj in objects:
+        if obj.id in skip:
+            continue
+        poly = np.round((np.asarray(obj.polygon) + 0.5) * scale - 0.5).astype(np.int32)
+        cv2.fillPoly(blocked, [poly], 1)
+    return blocked, scale
+
+
+def drop_point(
+    result: PerceptionResult,
+    obj: SceneObject,
+    objects: Sequence[SceneObject],
+    taken: Sequence[tuple[tuple[float, float], float]],
+    projection: TableProjection,
+    robot_cfg: RobotConfig,
+    cfg: TreeConfig,
+) -> tuple[float, float] | None:
+    """Where to put ``obj`` down (image pixels): the reachable free spot farthest from every
+    cable, hub and other object, at least the clearance away; ``taken`` are (centre, radius)
+    of drops already chosen this step. None when there is no such spot."""
+    blocked, scale = _obstacles(result, objects, skip={obj.id})
+    for (x, y), r in taken:
+        cv2.circle(blocked, (round(x * scale), round(y * scale)), round(r * scale), 1, -1)
+    free = cv2.distanceTransform((blocked == 0).astype(np.uint8), cv2.DIST_L2, 5) / scale
+    radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
+    need = radius + cfg.drop_clearance_widths * max(result.cable_width_px, 1.0)
+    ws = robot_cfg.workspace
+    best: tuple[float, tuple[float, float]] | None = None
+    for x_m in np.arange(ws.x_min_m, ws.x_max_m + 1e-9, cfg.drop_grid_m):
+        for y_m in np.arange(ws.y_min_m, ws.y_max_m + 1e-9, cfg.drop_grid_m):
+            u, v = projection.table_to_pixel(float(x_m), float(y_m))
+            if not (radius <= u <= result.width - 1 - radius):
+                continue
+            if not (radius <= v <= result.height - 1 - radius):
+                continue
+            wy = min(free.shape[0] - 1, max(0, round(v * scale)))
+            wx = min(free.shape[1] - 1, max(0, round(u * scale)))
+            room = float(free[wy, wx])
+            if room >= need and (best is None or room > best[0]):
+                best = (room, (u, v))
+    return None if best is None else best[1]
+
+
+def _table_width_m(projection: TableProjection, obj: SceneObject) -> tuple[float, float]:
+    """The object's short side on the table (metres) and its direction (radians from world x)."""
+    c = np.asarray(obj.centre_xy, dtype=float)
+    axis = np.asarray(obj.short_axis, dtype=float)
+    half = 0.5 * obj.short_side_px * axis
+    a = np.asarray(projection.pixel_to_table(c - half))
+    b = np.asarray(projection.pixel_to_table(c + half))
+    return float(np.linalg.norm(b - a)), float(np.arctan2(*(b - a)[::-1]))
+
+
+def declutter_targets(
+    result: PerceptionResult,
+    occluding: Sequence[SceneObject],
+    projection: TableProjection,
+    robot_cfg: RobotConfig,
+    cfg: TreeConfig,
+) -> tuple[list[DeclutterTarget], list[Refusal]]:
+    """The occluding objects in the order they are taken, each with its drop point, and the
+    ones that cannot be taken (too wide for the gripper, nowhere to put them)."""
+    order = sorted(occluding, key=lambda o: (-len(o.occludes), -o.area_px, o.id))
+    targets: list[DeclutterTarget] = []
+    refusals: list[Refusal] = []
+    taken: list[tuple[tuple[float, float], float]] = []
+    opening = 2.0 * FINGER_RANGE_M[1]
+    for obj in order:
+        xy = _xy(obj.centre_xy)
+        width_m, _ = _table_width_m(projection, obj)
+        if width_m > opening - _GRASP_MARGIN_M:
+            refusals.append(
+                Refusal(
+                    Primitive.DECLUTTER,
+                    xy,
+                    f"object {obj.id} is {1000 * width_m:.0f} mm across its short side: the "
+                    f"open gripper spans {1000 * opening:.0f} mm",
+                )
+            )
+            continue
+        drop = drop_point(result, obj, result.objects, taken, projection, robot_cfg, cfg)
+        if drop is None:
+            refusals.append(
+                Refusal(Primitive.DECLUTTER, xy, f"no free spot to put object {obj.id} down")
+            )
+            continue
+        taken.append((drop, 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))))
+        targets.append(
+            DeclutterTarget(
+                obj.id, xy, _xy(obj.short_axis), obj.short_side_px, drop, tuple(obj.occludes)
+            )
+        )
+    return targets, refusals
+
+
+def plan_declutter(
+    target: DeclutterTarget,
+    pick: PickAndPlace,
+    projection: TableProjection,
+    object_height_m: float,
+    arm: str | None = None,
+) -> SkillPlan:
+    """The pick-and-place of ``target`` (by ``arm``, or the preferred arm that can)."""
+    centre = projection.pixel_to_table(target.centre_xy)
+    c = np.asarray(target.centre_xy)
+    tip = projection.pixel_to_table(c + 10.0 * np.asarray(target.short_axis))
+    angle = float(np.arctan2(tip[1] - centre[1], tip[0] - centre[0]))
+    drop = projection.pixel_to_table(target.drop_xy)
+    return pick.plan(centre, angle, object_height_m, drop, arm=arm)
+
+
+def choose_declutter(
+    result: PerceptionResult,
+    occluding: Sequence[SceneObject],
+    memory: AttemptMemory,
+    pick: PickAndPlace,
+    projection: TableProjection,
+    robot_cfg: RobotConfig,
+    cfg: TreeConfig,
+) -> tuple[ActionChoice | None, tuple[Refusal, ...]]:
+    """The declutter of this step: the first occluding object whose pick-and-place plans,
+    and up to ``objects_per_declutter - 1`` more for the other arm (planned when their turn
+    comes); with the objects refused on the way."""
+    targets, refusals = declutter_targets(result, occluding, projection, robot_cfg, cfg)
+    place = cfg.same_place_widths * max(result.cable_width_px, 1.0)
+    height = robot_cfg.skills.declutter_object_height_m
+    for i, target in enumerate(targets):
+        why_not = memory.why_not_again(
+            Primitive.DECLUTTER, target.centre_xy, place, cfg.attempts_per_place
+        )
+        if why_not is not None:
+            refusals.append(Refusal(Primitive.DECLUTTER, target.centre_xy, why_not))
+            continue
+        plan = plan_declutter(target, pick, projection, height)
+        if not plan.ok:
+            message = f"{plan.outcome.status.value}: {plan.outcome.message}"
+            refusals.append(Refusal(Primitive.DECLUTTER, target.centre_xy, message))
+            continue
+        more = tuple(targets[i + 1 : i + cfg.objects_per_declutter])
+        hides = ", ".join(str(t) for t in target.occludes) or "none"
+        why = f"object {target.object_id} hides part of trace(s) {hides}"
+        choice = ActionChoice(
+            Primitive.DECLUTTER, target.centre_xy, why, plan, tuple(refusals), more
+        )
+        return choice, tuple(refusals)
+    return None, tuple(refusals)

@@ -1,0 +1,195 @@
+"""``python run.py bench``: seeded closed-loop episodes per tier, measured like the paper.
+
+Each trial is one episode in the simulated cell (:func:`app.tree.sim_episode.run_sim_episode`)
+on the scene of its seed: ``seed * 100_003 + tier_index * 1_000 + k`` for the k-th trial of a
+tier, so that a tier's scenes are the same whatever other tiers are run. Tiers are ``1``..``4``
+and the stress tiers ``stress6`` and ``stress8`` (tier-4 statistics with 6 or 8 cables and
+four hubs). Trials run in ``workers`` processes; the results do not depend on their number.
+
+Per tier it reports (CONTRACTS.md §4): the mean percent correct before the first primitive
+(initial) and at the end (final) with their standard deviations, the trials with every cable
+correct, primitives per trial by type, the scenes' crossings and tangential crossings,
+perception time per cable, wall time per episode, and the trials that failed (an error, or
+an episode ended by a fault). ``bench.json``, ``bench.md``, ``bench.png`` and every trial's
+figures (``trials.json``) go to the output folder.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.errors import TraceError
+from app.output.bench_chart import bench_markdown, write_bench_chart
+from app.progress import show_progress
+from app.tree.episode_state import EndReason, Primitive
+
+log = logging.getLogger(__name__)
+
+STRESS_TIERS = {"stress6": 6, "stress8": 8}
+
+
+class BenchError(TraceError):
+    """A bench request that cannot be run (an unknown tier, no trials)."""
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    tier_key: str
+    tier: int
+    n_cables: int | None
+    seed: int
+    clutter: str
+    config_paths: tuple[str | None, str | None, str | None]
+
+
+def parse_tiers(text: str) -> list[str]:
+    """``"1,2,3,4,stress6"`` -> the tier keys, checked."""
+    keys = [t.strip() for t in text.split(",") if t.strip()]
+    if not keys:
+        raise BenchError("no tier given")
+    for key in keys:
+        if key not in ("1", "2", "3", "4") and key not in STRESS_TIERS:
+            raise BenchError(f"unknown tier {key!r}: tiers are 1, 2, 3, 4, stress6, stress8")
+    return keys
+
+
+def trial_specs(
+    tiers: list[str],
+    per_tier: int,
+    clutter: str,
+    seed: int,
+    config_paths: tuple[str | None, str | None, str | None] = (None, None, None),
+) -> list[TrialSpec]:
+    """Every trial of the bench, tier by tier (see the module docstring for the seeds)."""
+    if per_tier < 1:
+        raise BenchError(f"--per-tier must be at least 1, got {per_tier}")
+    specs = []
+    for key in tiers:
+        tier, n_cables = (4, STRESS_TIERS[key]) if key in STRESS_TIERS else (int(key), None)
+        tier_index = tier if key not in STRESS_TIERS else 4 + STRESS_TIERS[key]
+        for k in range(per_tier):
+            scene_seed = seed * 100_003 + tier_index * 1_000 + k
+            specs.append(TrialSpec(key, tier, n_cables, scene_seed, clutter, config_paths))
+    return specs
+
+
+def run_trial(spec: TrialSpec) -> dict[str, Any]:
+    """One episode's figures; a trial that raises is reported failed with its message."""
+    from app.tree.sim_episode import SimEpisodeSpec, run_sim_episode
+    from app.tree.tree_config import load_trace_config
+
+    started = time.perf_counter()
+    row: dict[str, Any] = {"tier": spec.tier_key, "seed": spec.seed}
+    try:
+        config = load_trace_config(*spec.config_paths)
+        episode = run_sim_episode(
+            SimEpisodeSpec(spec.tier, spec.seed, spec.clutter, spec.n_cables), config
+        )
+    except Exception as exc:  # one broken trial must not end the bench
+        log.warning("tier %s seed %d failed: %s", spec.tier_key, spec.seed, exc)
+        row.update(failed=True, message=f"{type(exc).__name__}: {exc}")
+        row["wall_s"] = time.perf_counter() - started
+        return row
+    result = episode.result
+    per_cable = [s.result.timing_s["total"] / max(1, episode.scene["cables"]) for s in result.steps]
+    row.update(
+        failed=result.end.reason is EndReason.FAULT,
+        message=result.end.message,
+        ended=result.end.reason.value,
+        initial=result.initial_percent,
+        final=result.final_percent,
+        all_correct=bool(result.all_correct),
+        primitives=result.primitives(),
+        crossings=episode.scene["crossings"],
+        tangential=episode.scene["tangential_crossings"],
+        perception_s_per_cable=float(np.mean(per_cable)) if per_cable else None,
+        wall_s=result.wall_s,
+        steps=len(result.steps),
+    )
+    return row
+
+
+def _mean(values: list[float]) -> float | None:
+    return round(float(np.mean(values)), 2) if values else None
+
+
+def _std(values: list[float]) -> float | None:
+    return round(float(np.std(values)), 2) if values else None
+
+
+def summarise(rows: list[dict[str, Any]], tiers: list[str]) -> dict[str, dict[str, Any]]:
+    """The per-tier table of CONTRACTS.md §4 from the trials' rows."""
+    table: dict[str, dict[str, Any]] = {}
+    for key in tiers:
+        mine = [r for r in rows if r["tier"] == key]
+        scored = [r for r in mine if r.get("initial") is not None and r.get("final") is not None]
+        initial = [r["initial"] for r in scored]
+        final = [r["final"] for r in scored]
+        table[key] = {
+            "trials": len(mine),
+            "initial_mean": _mean(initial),
+            "initial_std": _std(initial),
+            "final_mean": _mean(final),
+            "final_std": _std(final),
+            "all_correct": sum(bool(r.get("all_correct")) for r in scored),
+            "primitives": {
+                p.value: round(float(np.mean([r["primitives"][p.value] for r in scored])), 2)
+                if scored
+                else 0.0
+                for p in Primitive
+            },
+            "crossings_mean": _mean([r["crossings"] for r in scored]),
+            "tangential_mean": _mean([r["tangential"] for r in scored]),
+            "perception_s_per_cable": _mean(
+                [r["perception_s_per_cable"] for r in scored if r["perception_s_per_cable"]]
+            ),
+            "episode_wall_s": _mean([r["wall_s"] for r in mine]),
+            "failed_trials": sum(bool(r.get("failed")) for r in mine),
+        }
+    return table
+
+
+def run_episode_bench(
+    tiers: list[str],
+    per_tier: int,
+    clutter: str,
+    seed: int,
+    workers: int,
+    out_dir: Path,
+    config_paths: tuple[str | None, str | None, str | None] = (None, None, None),
+) -> dict[str, Any]:
+    """Run the bench (see the module docstring); returns the bench.json document."""
+    specs = trial_specs(tiers, per_tier, clutter, seed, config_paths)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    show_progress(0, len(specs), "bench")
+    if workers <= 1:
+        for spec in specs:
+            rows.append(run_trial(spec))
+            show_progress(len(rows), len(specs), "bench")
+    else:
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(processes=workers) as pool:
+            for row in pool.imap(run_trial, specs):
+                rows.append(row)
+                show_progress(len(rows), len(specs), "bench")
+    bench = {
+        "clutter": clutter,
+        "method": "trace",
+        "seed": seed,
+        "per_tier": per_tier,
+        "tiers": summarise(rows, tiers),
+    }
+    (out_dir / "bench.json").write_text(json.dumps(bench, indent=1))
+    (out_dir / "trials.json").write_text(json.dumps(rows, indent=1))
+    (out_dir / "bench.md").write_text(bench_markdown(bench) + "\n")
+    write_bench_chart(bench, out_dir / "bench.png")
+    return bench

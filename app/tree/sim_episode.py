@@ -1,0 +1,125 @@
+"""One closed-loop episode in the simulated cell: a seeded scene, the YuMi, the tree, the score.
+
+:func:`run_sim_episode` lays out the tier's scene (cables, hubs, and objects or a textured
+table for the clutter), loads the robot with both arms at home, builds the gated pybullet
+backend and the tree, and runs the episode. The simulator's state is read only by the scorer
+(the truth at the moment of each image, CONTRACTS.md §3); the tree sees only the images.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from app.backends.factory import make_backend
+from app.backends.sim_projection import CameraTableProjection
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.metric import SceneScore, score_scene
+from app.output.episode_files import EpisodeWriter
+from app.perception.pipeline import PerceptionResult
+from app.robot.kinematics import YumiKinematics
+from app.sim.camera import Camera, load_camera_config
+from app.sim.cell_config import load_cell_config
+from app.sim.ground_truth import scene_ground_truth
+from app.sim.sim_scene import make_sim_scene
+from app.tree.episode import EpisodeResult, EpisodeRunner, StepRecord
+from app.tree.root import create_root
+from app.tree.tree_config import TraceConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SimEpisodeSpec:
+    """Which scene: its tier, seed and clutter (``none``, ``foreground``, ``background``),
+    and optionally a cable count other than the tier's (the stress tiers)."""
+
+    tier: int
+    seed: int
+    clutter: str
+    n_cables: int | None = None
+
+    @property
+    def title(self) -> str:
+        cables = f", {self.n_cables} cables" if self.n_cables else ""
+        return f"TRACE episode: tier {self.tier}{cables}, seed {self.seed}, {self.clutter} clutter"
+
+
+@dataclass
+class SimEpisode:
+    """An episode's result and the scene's statistics at the start."""
+
+    result: EpisodeResult
+    scene: dict
+    metrics: dict | None
+
+
+def run_sim_episode(
+    spec: SimEpisodeSpec,
+    config: TraceConfig,
+    run_dir: Path | None = None,
+    gui: bool = False,
+    display: Callable[[str], None] | None = None,
+    on_step: Callable[[StepRecord], None] | None = None,
+) -> SimEpisode:
+    """Run one episode (see the module docstring); with ``run_dir``, write its run folder
+    (app/output/episode_files.py). ``display`` gets the tree's text whenever it changes."""
+    cell = load_cell_config()
+    camera_cfg = load_camera_config()
+    camera = Camera(camera_cfg)
+    _, gt0, world = make_sim_scene(
+        spec.tier, spec.seed, spec.clutter, cell, camera_cfg, spec.n_cables, gui, robot=True
+    )
+    scene = {
+        "tier": spec.tier,
+        "seed": spec.seed,
+        "clutter": spec.clutter,
+        "cables": len(gt0["cables"]),
+        "crossings": gt0["crossings"],
+        "tangential_crossings": gt0["tangential_crossings"],
+        "objects": len(gt0["objects"]),
+    }
+    kin = YumiKinematics(config.robot)
+    backend = make_backend(
+        "pybullet",
+        kin=kin,
+        cfg=config.robot,
+        world=world,
+        camera=camera,
+        textured=spec.clutter == "background",
+        render_seed=spec.seed,
+    )
+
+    def scorer(result: PerceptionResult) -> SceneScore:
+        truth = scene_ground_truth(world, camera, tier=spec.tier, seed=spec.seed)
+        gt = SceneGroundTruth.from_dict(truth, "the simulated scene")
+        return score_scene(gt, [c.path for c in result.cables])
+
+    writer = EpisodeWriter(run_dir) if run_dir is not None else None
+
+    def step_done(record: StepRecord) -> None:
+        if writer is not None:
+            writer.write_step(record)
+        if on_step is not None:
+            on_step(record)
+
+    root = create_root(config)
+    try:
+        runner = EpisodeRunner(
+            root,
+            backend,
+            kin,
+            CameraTableProjection(camera, cell.table.surface_z_m),
+            config.robot,
+            config.tree.tick_period_s,
+            scorer=scorer,
+            on_step=step_done,
+            display=display,
+        )
+        result = runner.run()
+    finally:
+        backend.close()
+    metrics = writer.finish(result, scene, spec.title, root) if writer is not None else None
+    return SimEpisode(result, scene, metrics)

@@ -1,0 +1,69 @@
+"""The behaviour tree's settings (``robot_config/tree.yaml``), typed and validated at load."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from app.config import CONFIG_DIR, PerceptionConfig, load_perception_config
+from app.config_schema import bounded, build_section, read_yaml
+from app.errors import ConfigError
+from app.robot.robot_config import RobotConfig, load_robot_config
+
+DEFAULT_TREE_CONFIG = CONFIG_DIR / "tree.yaml"
+
+
+class TreeConfigError(ConfigError):
+    """The tree's config file is missing or wrong."""
+
+
+@dataclass(frozen=True)
+class TreeConfig:
+    max_steps: int = bounded(1, 100, "T_max: an episode ends after this many steps at the latest")
+    same_place_widths: float = bounded(
+        0.5, 50.0, "two primitives closer than this many cable widths are at the same place"
+    )
+    attempts_per_place: int = bounded(
+        1, 10, "a primitive runs at most this often at the same place"
+    )
+    unblock_radius_widths: float = bounded(
+        0.5, 20.0, "a point unblocks the unresolved traces passing this close to it"
+    )
+    objects_per_declutter: int = bounded(1, 2, "objects one declutter takes, one per arm")
+    drop_clearance_widths: float = bounded(
+        0.0, 50.0, "a dropped object stays this far from cables, hubs and other objects"
+    )
+    drop_grid_m: float = bounded(0.005, 0.2, "spacing of the grid drop points are searched on")
+    tick_period_s: float = bounded(
+        0.001, 1.0, "the backend's clock advances this much between ticks while a motion runs"
+    )
+    step_timeout_s: float = bounded(
+        1.0, 3600.0, "a step whose motions run longer than this ends the episode"
+    )
+
+
+def load_tree_config(path: str | Path | None = None) -> TreeConfig:
+    """The tree config at ``path`` (default: the shipped ``robot_config/tree.yaml``)."""
+    p = Path(path) if path is not None else DEFAULT_TREE_CONFIG
+    data = read_yaml(p, TreeConfigError, "tree config")
+    return build_section(TreeConfig, data, str(p), TreeConfigError)
+
+
+@dataclass(frozen=True)
+class TraceConfig:
+    """Everything the tree is built from: perception, the robot cell, the tree itself."""
+
+    perception: PerceptionConfig
+    robot: RobotConfig
+    tree: TreeConfig
+
+
+def load_trace_config(
+    perception: str | Path | None = None,
+    robot: str | Path | None = None,
+    tree: str | Path | None = None,
+) -> TraceConfig:
+    """The three config files (the shipped ones where a path is None), validated."""
+    return TraceConfig(
+        load_perception_config(perception), load_robot_config(robot), load_tree_config(tree)
+    )

@@ -1,0 +1,44 @@
+"""Bi-directional trace: perception on the step's image (a trace from every connector, pairs,
+divergence points and their plans, foreground objects)."""
+
+from __future__ import annotations
+
+import py_trees
+from py_trees.common import Access, Status
+
+from app.config import PerceptionConfig
+from app.errors import TraceError
+from app.perception.pipeline import perceive
+from app.tree import keys
+from app.tree.episode_state import AttemptMemory, EndReason, EpisodeEnd
+
+
+class BidirectionalTrace(py_trees.behaviour.Behaviour):
+    """Writes the perception result, and tells the attempt memory what the last primitive
+    changed. Uses the image alone."""
+
+    def __init__(self, cfg: PerceptionConfig, name: str = "Bi-directional trace") -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(key=keys.IMAGE, access=Access.READ)
+        for key in (keys.PERCEPTION, keys.MEMORY, keys.END):
+            self.bb.register_key(key=key, access=Access.WRITE)
+
+    def update(self) -> Status:
+        try:
+            result = perceive(self.bb.get(keys.IMAGE), self.cfg)
+        except TraceError as exc:
+            self.bb.set(keys.END, EpisodeEnd(EndReason.FAULT, f"perception failed: {exc}"))
+            self.feedback_message = str(exc)
+            return Status.FAILURE
+        if not self.bb.exists(keys.MEMORY):
+            self.bb.set(keys.MEMORY, AttemptMemory())
+        self.bb.get(keys.MEMORY).observe(result)
+        self.bb.set(keys.PERCEPTION, result)
+        resolved = sum(c.resolved for c in result.cables)
+        self.feedback_message = (
+            f"{len(result.connectors)} connectors, {resolved} resolved pairs, "
+            f"{len(result.divergence_points)} divergence points, {len(result.objects)} objects"
+        )
+        return Status.SUCCESS

@@ -1,0 +1,37 @@
+"""Terminate check: the episode ends when every cable is resolved and consistent, or at T_max."""
+
+from __future__ import annotations
+
+import py_trees
+from py_trees.common import Access, Status
+
+from app.tree import keys
+from app.tree.action_choice import is_consistent
+from app.tree.episode_state import EndReason, EpisodeEnd
+from app.tree.tree_config import TreeConfig
+
+
+class TerminateCheck(py_trees.behaviour.Behaviour):
+    """SUCCESS (the episode's end written) when done; FAILURE when the tree must act."""
+
+    def __init__(self, cfg: TreeConfig, name: str = "Terminate check") -> None:
+        super().__init__(name)
+        self.cfg = cfg
+        self.bb = self.attach_blackboard_client(name=name)
+        self.bb.register_key(key=keys.STEP, access=Access.READ)
+        self.bb.register_key(key=keys.PERCEPTION, access=Access.READ)
+        self.bb.register_key(key=keys.END, access=Access.WRITE)
+
+    def update(self) -> Status:
+        done, why = is_consistent(self.bb.get(keys.PERCEPTION))
+        step = self.bb.get(keys.STEP)
+        if done:
+            self.bb.set(keys.END, EpisodeEnd(EndReason.RESOLVED, why))
+        elif step >= self.cfg.max_steps:
+            message = f"T_max = {self.cfg.max_steps} steps reached; {why}"
+            self.bb.set(keys.END, EpisodeEnd(EndReason.T_MAX, message))
+        else:
+            self.feedback_message = why
+            return Status.FAILURE
+        self.feedback_message = self.bb.get(keys.END).message
+        return Status.SUCCESS

@@ -1,0 +1,24 @@
+# TRACE's behaviour tree and its episodes. Loaded and validated by app/tree/tree_config.py:
+# every key is required; unknown keys, wrong types and out-of-range values are refused.
+# Pixel quantities are in cable widths (*_widths), measured from each image.
+
+# T_max: an episode ends after this many steps (primitives) at the latest [1..100]
+max_steps: 10
+# two primitives closer than this are at the same place [0.5..50]
+same_place_widths: 4.0
+# a primitive runs at most this often at the same place, and never again there once a run
+# changed no trace [1..10]
+attempts_per_place: 2
+# a divergence point unblocks the unresolved traces that pass within this distance [0.5..20]
+unblock_radius_widths: 2.0
+# a declutter takes up to this many objects in one step, one per arm [1..2]
+objects_per_declutter: 2
+# a dropped object's outline stays this far from every cable, hub and other object [0..50]
+drop_clearance_widths: 3.0
+# drop points are searched on a grid of the workspace box with this spacing, metres [0.005..0.2]
+drop_grid_m: 0.02
+# while a motion runs, the backend's clock is advanced this much between ticks, seconds
+# (simulated time in the pybullet cell, a wait on the robot) [0.001..1]
+tick_period_s: 0.02
+# a step whose motions run longer than this on the backend's clock ends the episode [1..3600]
+step_timeout_s: 300.0

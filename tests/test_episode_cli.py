@@ -1,0 +1,110 @@
+"""The closed-loop commands: ``python run.py`` (an episode), ``tree`` and ``bench``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pydot
+import pytest
+import yaml
+
+from app.cli import _with_default_command, build_parser, main
+from app.episode_cli import cmd_episode
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def _args(argv):
+    parser = build_parser()
+    return parser.parse_args(_with_default_command(parser, argv))
+
+
+def test_no_arguments_runs_an_episode_on_the_default_tier3_cluttered_scene():
+    args = _args([])
+    assert args.func is cmd_episode
+    assert (args.tier, args.seed, args.clutter, args.gui) == (3, 0, "foreground", False)
+
+
+def test_episode_options_work_without_naming_the_command():
+    args = _args(["-v", "--tier", "2", "--seed", "5", "--clutter", "none", "--gui"])
+    assert args.func is cmd_episode and args.verbose
+    assert (args.tier, args.seed, args.clutter, args.gui) == (2, 5, "none", True)
+    assert _args(["trace", "x.png"]).command == "trace"
+
+
+def test_an_episode_runs_in_the_simulated_cell_and_writes_its_run_folder(tmp_path):
+    tree = yaml.safe_load((REPO_ROOT / "robot_config" / "tree.yaml").read_text())
+    tree["max_steps"] = 1
+    tree_file = tmp_path / "tree.yaml"
+    tree_file.write_text(yaml.safe_dump(tree))
+    out = tmp_path / "run"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(REPO_ROOT / "run.py"),
+            "--tier",
+            "1",
+            "--clutter",
+            "none",
+            "--seed",
+            "3",
+            "--tree-config",
+            str(tree_file),
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO_ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr
+    assert "step 0:" in proc.stdout and "final percent correct" in proc.stdout
+    assert "TRACE step" in proc.stdout  # the tree, printed with its statuses
+    for name in (
+        "step_00/image.png",
+        "step_00/overlay.png",
+        "step_00/traces.json",
+        "episode.json",
+        "metrics.json",
+        "tree.dot",
+        "tree.txt",
+        "report.html",
+    ):
+        assert (out / name).is_file(), name
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["ended"] in ("resolved", "t_max", "no_action")
+    assert 0.0 <= metrics["initial_percent"] <= 100.0
+    assert metrics["steps"] == len(json.loads((out / "episode.json").read_text())["steps"])
+    assert metrics["steps"] <= 2  # T_max = 1: at most one primitive, then one last look
+    assert sum(metrics["primitives"].values()) <= 1
+
+
+def test_tree_prints_every_stage_and_renders_a_dot_file(tmp_path, capsys):
+    target = tmp_path / "tree.dot"
+    assert main(["tree", "--render", str(target)]) == 0
+    text = capsys.readouterr().out
+    for stage in (
+        "Observe",
+        "Bi-directional trace",
+        "Terminate check",
+        "Occlusion check",
+        "Declutter",
+        "Classify",
+        "Cluster Dilation",
+        "Divergence Push",
+    ):
+        assert stage in text
+    graphs = pydot.graph_from_dot_data(target.read_text())
+    assert graphs and len(graphs[0].get_nodes()) >= 13
+
+
+@pytest.mark.parametrize("argv", [["bench", "--tiers", "5"], ["bench", "--per-tier", "0"]])
+def test_bench_refuses_a_bad_request_in_one_line(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and err.count("\n") == 1

@@ -1,0 +1,93 @@
+"""The tree's rules for what to act on: the attempt memory, the consistency check, and where a
+decluttered object is put down."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.perception.pipeline import perceive
+from app.tree.action_choice import drop_point, is_consistent
+from app.tree.episode_state import AttemptMemory, Primitive
+from tests.skills.conftest import AffineProjection
+
+
+def test_the_memory_refuses_a_place_where_the_last_try_changed_nothing(trace_cfg, shallow_scene):
+    result = perceive(shallow_scene, trace_cfg.perception)
+    memory = AttemptMemory()
+    memory.observe(result)
+    memory.record(Primitive.PUSH, (100.0, 100.0), step=0, ok=True)
+    assert memory.why_not_again(Primitive.PUSH, (105.0, 100.0), 20.0, 3) is None
+    memory.observe(result)  # the same traces again: the push changed nothing
+    assert "changed nothing" in memory.why_not_again(Primitive.PUSH, (105.0, 100.0), 20.0, 3)
+    # Elsewhere, or another primitive at the same place, is still allowed.
+    assert memory.why_not_again(Primitive.PUSH, (300.0, 100.0), 20.0, 3) is None
+    assert memory.why_not_again(Primitive.DILATION, (105.0, 100.0), 20.0, 3) is None
+
+
+def test_the_memory_limits_attempts_at_one_place_even_when_each_changed_something(
+    trace_cfg, shallow_scene, steep_scene
+):
+    a = perceive(shallow_scene, trace_cfg.perception)
+    b = perceive(steep_scene, trace_cfg.perception)
+    memory = AttemptMemory()
+    memory.observe(a)
+    for step, result in enumerate((b, a)):
+        memory.record(Primitive.PUSH, (50.0, 50.0), step=step, ok=True)
+        memory.observe(result)
+    assert all(attempt.changed for attempt in memory.attempts)
+    assert "2 times" in memory.why_not_again(Primitive.PUSH, (50.0, 50.0), 10.0, 2)
+
+
+def test_consistency_needs_every_connector_paired(trace_cfg, steep_scene, shallow_scene):
+    done, why = is_consistent(perceive(steep_scene, trace_cfg.perception))
+    assert done, why
+    done, why = is_consistent(perceive(shallow_scene, trace_cfg.perception))
+    assert not done and why
+
+
+class _Box:
+    """An object as perception reports it (only what drop_point reads)."""
+
+    def __init__(self, oid, centre, side):
+        self.id = oid
+        self.centre_xy = centre
+        self.short_side_px = self.long_side_px = side
+        cx, cy = centre
+        h = side / 2
+        self.polygon = np.array(
+            [[cx - h, cy - h], [cx + h, cy - h], [cx + h, cy + h], [cx - h, cy + h]]
+        )
+
+
+def test_a_dropped_object_goes_to_free_space_clear_of_cables_and_hubs(trace_cfg, steep_scene):
+    result = perceive(steep_scene, trace_cfg.perception)
+    obj = _Box(0, (480.0, 270.0), 60.0)
+    other = _Box(1, (150.0, 480.0), 60.0)
+    xy = drop_point(
+        result, obj, [obj, other], [], AffineProjection(), trace_cfg.robot, trace_cfg.tree
+    )
+    assert xy is not None
+    seg = result.segmentation
+    ys, xs = np.nonzero(seg.mask)
+    cables = seg.to_image(np.stack([xs, ys], axis=1).astype(float))
+    need = 30.0 * np.sqrt(2) + trace_cfg.tree.drop_clearance_widths * result.cable_width_px
+    assert np.min(np.linalg.norm(cables - np.array(xy), axis=1)) >= need - 2.0
+    for hub in result.hubs:
+        x0, y0, x1, y1 = hub.box
+        gap = np.hypot(max(x0 - xy[0], 0, xy[0] - x1), max(y0 - xy[1], 0, xy[1] - y1))
+        assert gap >= need - 2.0
+    assert np.hypot(xy[0] - 150.0, xy[1] - 480.0) >= need + 30.0 - 2.0
+    # The spot is inside the reachable workspace box.
+    x_m, y_m = AffineProjection().pixel_to_table(xy)
+    ws = trace_cfg.robot.workspace
+    assert ws.x_min_m - 1e-9 <= x_m <= ws.x_max_m + 1e-9
+    assert ws.y_min_m - 1e-9 <= y_m <= ws.y_max_m + 1e-9
+
+
+def test_no_drop_point_when_the_free_space_is_too_small(trace_cfg, steep_scene):
+    result = perceive(steep_scene, trace_cfg.perception)
+    huge = _Box(0, (480.0, 270.0), 900.0)
+    assert (
+        drop_point(result, huge, [huge], [], AffineProjection(), trace_cfg.robot, trace_cfg.tree)
+        is None
+    )

@@ -1,0 +1,142 @@
+"""Whole episodes of the tree on a fake backend: it ends when the cables are resolved, acts
+where the picture is ambiguous, never repeats a primitive that changed nothing, records what
+it could not do, recovers from a failed motion and ends cleanly on a backend fault."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.backends.backend import BackendError
+from app.backends.fake_backend import FakeBackend
+from app.tree.episode_state import EndReason, Primitive
+from tests.tree.conftest import run_episode, with_tree
+
+
+def test_a_resolved_scene_ends_at_the_first_step_without_any_motion(trace_cfg, fake, kin):
+    episode = run_episode(trace_cfg, fake, kin)
+    assert episode.end.reason is EndReason.RESOLVED
+    assert len(episode.steps) == 1 and episode.steps[0].action is None
+    assert fake.motions == [] and fake.gripper_commands == []
+
+
+def test_an_ambiguous_scene_gets_a_push_at_its_divergence_point(
+    trace_cfg, fake, kin, shallow_scene
+):
+    fake.show(shallow_scene)
+    episode = run_episode(trace_cfg, fake, kin)
+    first = episode.steps[0]
+    assert first.result.divergence_points
+    action = first.action
+    assert action is not None and action.primitive is Primitive.PUSH and action.outcome.ok
+    points = np.array([d.xy for d in first.result.divergence_points])
+    assert np.min(np.linalg.norm(points - np.array(action.target_xy), axis=1)) < 1e-6
+    assert fake.motions, "the push moved the arm"
+    assert all(m.arm == action.arm for m in fake.motions[: len(fake.motions)])
+
+
+def test_a_primitive_that_changed_nothing_is_never_repeated_there(
+    trace_cfg, fake, kin, shallow_scene
+):
+    # The fake's scene never changes: every push changes nothing.
+    fake.show(shallow_scene)
+    config = with_tree(trace_cfg, max_steps=10)
+    episode = run_episode(config, fake, kin)
+    assert episode.end.reason is EndReason.NO_ACTION
+    pushes = [s.action for s in episode.steps if s.action and s.action.primitive]
+    assert pushes
+    radius = config.tree.same_place_widths * episode.steps[0].result.cable_width_px
+    xy = np.array([a.target_xy for a in pushes])
+    gaps = np.linalg.norm(xy[:, None] - xy[None], axis=2) + np.eye(len(xy)) * 1e9
+    assert gaps.min() > radius
+    last = episode.steps[-1].action
+    assert last is not None and last.primitive is None
+    assert any("changed nothing" in r.why_not for r in last.refusals)
+
+
+def test_t_max_ends_the_episode(trace_cfg, fake, kin, shallow_scene, steep_scene):
+    # The scene alternates, so every primitive "changes" something, and T_max must end it.
+    fake.show(shallow_scene)
+    scenes = [shallow_scene, shallow_scene[:, ::-1].copy()]
+
+    def alternate(record):
+        fake.show(scenes[(record.index + 1) % 2])
+
+    config = with_tree(trace_cfg, max_steps=2, attempts_per_place=10)
+    episode = run_episode(config, fake, kin, on_step=alternate)
+    assert episode.end.reason is EndReason.T_MAX
+    assert len(episode.steps) == 3  # observations at t = 0, 1, 2
+    assert sum(episode.primitives().values()) == 2
+
+
+class _FarProjection:
+    """A camera whose pixels all lie 2 m in front of the robot: out of either arm's reach."""
+
+    def pixel_to_table(self, xy):
+        return 2.0 + 0.0005 * float(xy[1]), 0.0005 * float(xy[0])
+
+    def table_to_pixel(self, x, y):
+        return y / 0.0005, (x - 2.0) / 0.0005
+
+
+def test_unreachable_points_are_refused_with_reasons_and_nothing_moves(
+    trace_cfg, fake, kin, shallow_scene
+):
+    fake.show(shallow_scene)
+    episode = run_episode(trace_cfg, fake, kin, projection=_FarProjection())
+    assert episode.end.reason is EndReason.NO_ACTION
+    assert fake.motions == []
+    refusals = episode.steps[0].action.refusals
+    planned = [r for r in refusals if not r.why_not.startswith("no plan in the image")]
+    assert planned and all("planning failure" in r.why_not for r in planned)
+    assert all("no IK" in r.why_not for r in planned)
+
+
+def test_a_failed_motion_is_recorded_and_the_arm_goes_home(trace_cfg, fake, kin, shallow_scene):
+    fake.show(shallow_scene)
+    fake.fail_next_motion("blocked by a cable")
+    config = with_tree(trace_cfg, max_steps=1)
+    episode = run_episode(config, fake, kin)
+    action = episode.steps[0].action
+    assert action.primitive is Primitive.PUSH and not action.outcome.ok
+    assert "blocked by a cable" in action.outcome.message
+    # The recovery went home: the arm ends at its nominal posture.
+    q = fake.joint_state()[action.arm]
+    np.testing.assert_allclose(q, kin.nominal(action.arm), atol=1e-3)
+    assert episode.end.reason is EndReason.T_MAX
+
+
+class _CameraDies(FakeBackend):
+    """A fake whose camera fails after ``n`` captures."""
+
+    def __init__(self, *args, n: int, **kw):
+        super().__init__(*args, **kw)
+        self.left = n
+
+    def capture_image(self):
+        if self.left == 0:
+            raise BackendError("camera: no frame")
+        self.left -= 1
+        return super().capture_image()
+
+
+def test_a_backend_fault_ends_the_episode_cleanly_with_the_arms_home(trace_cfg, kin, shallow_scene):
+    from app.robot.kinematics import ARMS
+
+    fake = _CameraDies({a: kin.arm_joints(a) for a in ARMS}, image=shallow_scene, n=1)
+    episode = run_episode(trace_cfg, fake, kin)
+    assert episode.end.reason is EndReason.FAULT
+    assert "no frame" in episode.end.message
+    assert len(episode.steps) == 1 and episode.steps[0].action.primitive is Primitive.PUSH
+    for arm in ARMS:
+        np.testing.assert_allclose(fake.joint_state()[arm], kin.nominal(arm), atol=1e-3)
+
+
+def test_the_same_scene_and_config_give_the_same_episode(trace_cfg, kin, shallow_scene):
+    from app.robot.kinematics import ARMS
+
+    runs = []
+    for _ in range(2):
+        fake = FakeBackend({a: kin.arm_joints(a) for a in ARMS}, image=shallow_scene)
+        episode = run_episode(trace_cfg, fake, kin)
+        runs.append([(s.action.primitive, s.action.target_xy) for s in episode.steps if s.action])
+    assert runs[0] == runs[1]

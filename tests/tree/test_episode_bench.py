@@ -1,0 +1,57 @@
+"""The episode benchmark's bookkeeping: its seeds, tiers and the CONTRACTS.md §4 table."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.tree.episode_bench import BenchError, parse_tiers, summarise, trial_specs
+
+
+def test_a_tiers_scenes_do_not_depend_on_which_other_tiers_run():
+    alone = trial_specs(["3"], 2, "none", 7)
+    together = trial_specs(["1", "3", "stress6"], 2, "none", 7)
+    assert [s.seed for s in alone] == [s.seed for s in together if s.tier_key == "3"]
+    seeds = [s.seed for s in together]
+    assert len(set(seeds)) == len(seeds)
+    stress = [s for s in together if s.tier_key == "stress6"]
+    assert all(s.tier == 4 and s.n_cables == 6 for s in stress)
+
+
+def test_unknown_tiers_and_empty_benches_are_refused():
+    with pytest.raises(BenchError, match="unknown tier"):
+        parse_tiers("1,5")
+    with pytest.raises(BenchError):
+        parse_tiers(" , ")
+    with pytest.raises(BenchError, match="per-tier"):
+        trial_specs(["1"], 0, "none", 0)
+
+
+def _row(tier, initial, final, all_correct, push, failed=False):
+    return {
+        "tier": tier,
+        "seed": 0,
+        "failed": failed,
+        "initial": initial,
+        "final": final,
+        "all_correct": all_correct,
+        "primitives": {"declutter": 0, "dilation": 0, "push": push},
+        "crossings": 12,
+        "tangential": 2,
+        "perception_s_per_cable": 0.1,
+        "wall_s": 30.0,
+    }
+
+
+def test_the_summary_has_the_contracts_fields_and_means():
+    rows = [
+        _row("1", 60.0, 100.0, True, 2),
+        _row("1", 80.0, 90.0, False, 4),
+        {"tier": "1", "seed": 1, "failed": True, "message": "boom", "wall_s": 1.0},
+    ]
+    table = summarise(rows, ["1"])["1"]
+    assert table["trials"] == 3 and table["failed_trials"] == 1
+    assert table["initial_mean"] == 70.0 and table["final_mean"] == 95.0
+    assert table["final_std"] == 5.0 and table["all_correct"] == 1
+    assert table["primitives"] == {"declutter": 0.0, "dilation": 0.0, "push": 3.0}
+    for key in ("crossings_mean", "tangential_mean", "perception_s_per_cable", "episode_wall_s"):
+        assert table[key] is not None
