@@ -16,9 +16,12 @@ CLUTTER = ("none", "foreground", "background")
 
 
 def _config(args: argparse.Namespace):
+    from dataclasses import replace
+
     from app.tree.tree_config import load_trace_config
 
-    return load_trace_config(args.config, args.robot_config, args.tree_config)
+    config = load_trace_config(args.config, args.robot_config, args.tree_config)
+    return replace(config, method=getattr(args, "baseline", None) or "trace")
 
 
 def _step_line(record) -> str:
@@ -121,7 +124,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from app.tree.episode_bench import parse_tiers, run_episode_bench
 
     tiers = parse_tiers(args.tiers)
-    out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"bench-{args.clutter}"
+    method = args.baseline or "trace"
+    out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"bench-{method}-{args.clutter}"
     bench = run_episode_bench(
         tiers,
         args.per_tier,
@@ -130,10 +134,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
         args.workers,
         out,
         (args.config, args.robot_config, args.tree_config),
+        args.baseline or "trace",
     )
     sys.stdout.write(bench_markdown(bench) + "\n")
     sys.stdout.write(f"wrote {out / 'bench.json'}, bench.md, bench.png, trials.json\n")
     return 0
+
+
+def _add_baseline_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--baseline",
+        choices=("one-way",),
+        help="run the ablation's baseline instead of TRACE: one-way tracing, heuristic triggers",
+    )
 
 
 def _add_config_options(p: argparse.ArgumentParser) -> None:
@@ -154,11 +167,13 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--out", help="run folder (default: runs/episode-tier<T>-seed<S>-<clutter>)")
     p.add_argument("--quiet-tree", action="store_true", help="do not print the tree as it changes")
     _add_config_options(p)
+    _add_baseline_option(p)
     p.set_defaults(func=cmd_episode)
 
     p = sub.add_parser("tree", help="print the behaviour tree (and render it) without running it")
     p.add_argument("--render", metavar="FILE", help="write FILE: .dot, or .svg/.png (graphviz)")
     _add_config_options(p)
+    _add_baseline_option(p)
     p.set_defaults(func=cmd_tree)
 
     p = sub.add_parser("bench", help="closed-loop episodes per tier, measured like the paper")
@@ -169,4 +184,5 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     p.add_argument("--out", help="output folder (default: runs/bench-<clutter>)")
     _add_config_options(p)
+    _add_baseline_option(p)
     p.set_defaults(func=cmd_bench)

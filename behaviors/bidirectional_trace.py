@@ -1,5 +1,6 @@
 """Bi-directional trace: perception on the step's image (a trace from every connector, pairs,
-divergence points and their plans, foreground objects)."""
+divergence points and their plans, foreground objects); or, for the ablation's baseline,
+one-way tracing with its triggers."""
 
 from __future__ import annotations
 
@@ -17,9 +18,12 @@ class BidirectionalTrace(py_trees.behaviour.Behaviour):
     """Writes the perception result, and tells the attempt memory what the last primitive
     changed. Uses the image alone."""
 
-    def __init__(self, cfg: PerceptionConfig, name: str = "Bi-directional trace") -> None:
+    def __init__(
+        self, cfg: PerceptionConfig, method: str = "trace", name: str = "Bi-directional trace"
+    ) -> None:
         super().__init__(name)
         self.cfg = cfg
+        self.method = method
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(key=keys.IMAGE, access=Access.READ)
         for key in (keys.PERCEPTION, keys.MEMORY, keys.END):
@@ -27,7 +31,7 @@ class BidirectionalTrace(py_trees.behaviour.Behaviour):
 
     def update(self) -> Status:
         try:
-            result = perceive(self.bb.get(keys.IMAGE), self.cfg)
+            result = perceive(self.bb.get(keys.IMAGE), self.cfg, method=self.method)
         except TraceError as exc:
             self.bb.set(keys.END, EpisodeEnd(EndReason.FAULT, f"perception failed: {exc}"))
             self.feedback_message = str(exc)

@@ -5,7 +5,7 @@
 # T_max: an episode ends after this many steps (primitives) at the latest [1..100]
 max_steps: 10
 # two primitives closer than this are at the same place [0.5..50]
-same_place_widths: 4.0
+same_place_widths: 8.0
 # a primitive runs at most this often at the same place, and never again there once a run
 # changed no trace [1..10]
 attempts_per_place: 2

@@ -153,7 +153,7 @@ def find_divergence_points(
                     point = (t.path[k], j)
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
-    return _classify(_merge(found, cfg.merge_widths * width_px), traces, width_px, cfg)
+    return classify_points(_merge(found, cfg.merge_widths * width_px), traces, width_px, cfg)
 
 
 def _merge(found, radius: float):
@@ -165,11 +165,20 @@ def _merge(found, radius: float):
     return kept
 
 
-def _classify(points, traces: Sequence[Trace], width_px: float, cfg: DivergenceConfig):
+def classify_points(
+    points,
+    traces: Sequence[Trace],
+    width_px: float,
+    cfg: DivergenceConfig,
+    traces_per_cable: int = 2,
+) -> list[DivergencePoint]:
+    """Divergence points from ``(xy, i, j)`` triples, each classified by its density rho (see
+    :func:`_cables_near`; ``traces_per_cable`` is 2 when every cable is traced from both
+    ends)."""
     r = cfg.density_radius_widths * width_px
     out = []
     for xy, i, j in points:
-        density = _cables_near(xy, traces, r)
+        density = _cables_near(xy, traces, r, traces_per_cable)
         cluster = density >= cfg.cluster_min_cables
         kind = DivergenceKind.CLUSTER if cluster else DivergenceKind.TANGENTIAL
         out.append(
@@ -180,11 +189,13 @@ def _classify(points, traces: Sequence[Trace], width_px: float, cfg: DivergenceC
     return out
 
 
-def _cables_near(xy: np.ndarray, traces: Sequence[Trace], r: float) -> int:
+def _cables_near(
+    xy: np.ndarray, traces: Sequence[Trace], r: float, traces_per_cable: int = 2
+) -> int:
     """rho(d): how many distinct cables pass within ``r`` of ``xy``. Every cable is traced
     twice, once from each end, so it is half the number of traces that pass there (rounded
-    up)."""
+    up); ``traces_per_cable`` 1 for one-way tracing."""
     passing = sum(
         1 for t in traces if len(t.path) and float(np.min(np.linalg.norm(t.path - xy, axis=1))) <= r
     )
-    return (passing + 1) // 2
+    return -(-passing // traces_per_cable)

@@ -28,12 +28,16 @@ from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
 from app.perception.motion_plans import MotionPlan, plan_for
 from app.perception.objects import SceneObject, detect_objects, mark_occlusions
+from app.perception.one_way import one_way_cables, one_way_starts, stop_triggers
 from app.perception.pairing import CableResult, pair_traces
 from app.perception.segmentation import CableMask, segment_cables
 from app.perception.tracer import CableTracer
 from app.perception.types import Connector, Hub, Polarity, Trace
 
 logger = logging.getLogger(__name__)
+
+#: Perception methods: TRACE's, and the one-way baseline of the ablation.
+METHODS = ("trace", "one-way")
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,7 @@ class PerceptionResult:
     polarity: Polarity
     hubs: tuple[Hub, ...]
     connectors: tuple[Connector, ...]
-    traces: tuple[Trace, ...]  # one per connector, in connector order
+    traces: tuple[Trace, ...]  # one per start connector, in connector order
     cables: tuple[CableResult, ...]
     divergence_points: tuple[DivergencePoint, ...]
     plans: tuple[MotionPlan, ...]  # one per divergence point, in the same order
@@ -73,9 +77,17 @@ def perceive(
     rgb: np.ndarray,
     cfg: PerceptionConfig,
     starts: Sequence[tuple[float, float]] | None = None,
+    method: str = "trace",
 ) -> PerceptionResult:
     """Trace every cable in an RGB uint8 image; from ``starts`` when given, else from the
-    connectors found in the image (hubs first, free cable ends when there is no hub)."""
+    connectors found in the image (hubs first, free cable ends when there is no hub).
+
+    ``method`` is ``"trace"`` (TRACE: a trace from every connector, the bi-directional
+    analysis) or ``"one-way"`` (the ablation's baseline, :mod:`app.perception.one_way`: one
+    trace per cable and triggers where traces got lost)."""
+    if method not in METHODS:
+        raise ValueError(f"perception method must be one of {METHODS}, got {method!r}")
+    one_way = method == "one-way"
     t0 = time.perf_counter()
     timing: dict[str, float] = {}
     warnings: list[str] = []
@@ -111,16 +123,23 @@ def perceive(
             arrival_labels(seg, connectors, cfg.tracer.arrive_radius_widths),
             cfg.tracer,
         )
-        traces = [tracer.trace(c) for c in connectors]
+        starting = one_way_starts(connectors, hubs) if one_way else connectors
+        traces = [tracer.trace(c) for c in starting]
     elif connectors:
         warnings.append("no cable found in the image")
     t3 = time.perf_counter()
     timing["tracing"] = t3 - t2
 
     # Analysis (METHOD.md steps 5-8): pairs, divergence points, and a plan for each point.
-    cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
+    if one_way:
+        cables = one_way_cables(traces)
+    else:
+        cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
     t4 = time.perf_counter()
-    divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
+    if one_way:
+        divergence = stop_triggers(traces, seg.cable_width_px, cfg.divergence)
+    else:
+        divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
     t5 = time.perf_counter()
     h, w = rgb.shape[:2]
     cdt = cable_distance(seg, (w, h)) if divergence else None

@@ -10,8 +10,9 @@ Per tier it reports (CONTRACTS.md §4): the mean percent correct before the firs
 (initial) and at the end (final) with their standard deviations, the trials with every cable
 correct, primitives per trial by type, the scenes' crossings and tangential crossings,
 perception time per cable, wall time per episode, and the trials that failed (an error, or
-an episode ended by a fault). ``bench.json``, ``bench.md``, ``bench.png`` and every trial's
-figures (``trials.json``) go to the output folder.
+an episode ended by a fault). ``--baseline one-way`` runs the same scenes with the ablation's
+baseline (:mod:`app.perception.one_way`). ``bench.json``, ``bench.md``, ``bench.png`` and
+every trial's figures (``trials.json``) go to the output folder.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import json
 import logging
 import multiprocessing
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +49,7 @@ class TrialSpec:
     seed: int
     clutter: str
     config_paths: tuple[str | None, str | None, str | None]
+    method: str = "trace"
 
 
 def parse_tiers(text: str) -> list[str]:
@@ -67,6 +69,7 @@ def trial_specs(
     clutter: str,
     seed: int,
     config_paths: tuple[str | None, str | None, str | None] = (None, None, None),
+    method: str = "trace",
 ) -> list[TrialSpec]:
     """Every trial of the bench, tier by tier (see the module docstring for the seeds)."""
     if per_tier < 1:
@@ -77,7 +80,7 @@ def trial_specs(
         tier_index = tier if key not in STRESS_TIERS else 4 + STRESS_TIERS[key]
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier_index * 1_000 + k
-            specs.append(TrialSpec(key, tier, n_cables, scene_seed, clutter, config_paths))
+            specs.append(TrialSpec(key, tier, n_cables, scene_seed, clutter, config_paths, method))
     return specs
 
 
@@ -89,7 +92,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     started = time.perf_counter()
     row: dict[str, Any] = {"tier": spec.tier_key, "seed": spec.seed}
     try:
-        config = load_trace_config(*spec.config_paths)
+        config = replace(load_trace_config(*spec.config_paths), method=spec.method)
         episode = run_sim_episode(
             SimEpisodeSpec(spec.tier, spec.seed, spec.clutter, spec.n_cables), config
         )
@@ -165,9 +168,11 @@ def run_episode_bench(
     workers: int,
     out_dir: Path,
     config_paths: tuple[str | None, str | None, str | None] = (None, None, None),
+    method: str = "trace",
 ) -> dict[str, Any]:
-    """Run the bench (see the module docstring); returns the bench.json document."""
-    specs = trial_specs(tiers, per_tier, clutter, seed, config_paths)
+    """Run the bench (see the module docstring) with ``method`` (``"trace"``, or
+    ``"one-way"``: the baseline); returns the bench.json document."""
+    specs = trial_specs(tiers, per_tier, clutter, seed, config_paths, method)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     show_progress(0, len(specs), "bench")
@@ -183,7 +188,7 @@ def run_episode_bench(
                 show_progress(len(rows), len(specs), "bench")
     bench = {
         "clutter": clutter,
-        "method": "trace",
+        "method": method,
         "seed": seed,
         "per_tier": per_tier,
         "tiers": summarise(rows, tiers),

@@ -20,8 +20,10 @@ One pass of the tree is one step of an episode::
           Nothing left to try       end the episode: nothing can be done
 
 The runner ticks the tree until a pass ends, then starts the next pass, until the episode's end
-(``/episode/end``) is written. Every behaviour gets the backend, the kinematics and the
-pixel <-> table projection through ``tree.setup(backend=..., kinematics=..., projection=...)``.
+(``/episode/end``) is written. With ``config.method == "one-way"`` the trace stage is the
+ablation's baseline (one trace per cable, triggers where traces got lost). Every behaviour
+gets the backend, the kinematics and the pixel <-> table projection through
+``tree.setup(backend=..., kinematics=..., projection=...)``.
 """
 
 from __future__ import annotations
@@ -37,6 +39,12 @@ from behaviors.observe import Observe
 from behaviors.occlusion_check import OcclusionCheck
 from behaviors.primitives import ClusterDilationBehaviour, DivergencePushBehaviour
 from behaviors.terminate_check import TerminateCheck
+
+
+def _trace_stage(config: TraceConfig) -> BidirectionalTrace:
+    if config.method == "one-way":
+        return BidirectionalTrace(config.perception, "one-way", name="One-way trace")
+    return BidirectionalTrace(config.perception)
 
 
 def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:
@@ -67,5 +75,5 @@ def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:
     return py_trees.composites.Sequence(
         "TRACE step",
         memory=True,
-        children=[Observe(), BidirectionalTrace(config.perception), finish_or_act],
+        children=[Observe(), _trace_stage(config), finish_or_act],
     )

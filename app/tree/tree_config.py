@@ -51,11 +51,13 @@ def load_tree_config(path: str | Path | None = None) -> TreeConfig:
 
 @dataclass(frozen=True)
 class TraceConfig:
-    """Everything the tree is built from: perception, the robot cell, the tree itself."""
+    """Everything the tree is built from: perception, the robot cell, the tree itself, and the
+    perception method (``"trace"``, or ``"one-way"`` for the ablation's baseline)."""
 
     perception: PerceptionConfig
     robot: RobotConfig
     tree: TreeConfig
+    method: str = "trace"
 
 
 def load_trace_config(
