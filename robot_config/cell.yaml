@@ -65,9 +65,10 @@ objects:
   # foreground objects, when the scene is cluttered: how many [0..10]
   count_min: 3
   count_max: 4
-  # footprint size (box sides, cylinder diameter) and height, drawn uniformly [0.005..0.3]
-  size_min_m: 0.03
-  size_max_m: 0.07
+  # footprint size (box sides, cylinder diameter) and height, drawn uniformly; the
+  # footprint fits between the open fingers of the YuMi gripper (50 mm) [0.005..0.3]
+  size_min_m: 0.02
+  size_max_m: 0.035
   height_min_m: 0.015
   height_max_m: 0.04
   mass_kg: 0.04
@@ -96,6 +97,13 @@ simulation:
   # fixed time step and solver iterations [0.0005..0.02], [1..500]
   timestep_s: 0.004
   solver_iterations: 50
+  # friction as a cone (true, pybullet's default) or as a pyramid of two directions (false:
+  # the cone took about a quarter of the time of a tier-4 scene's steps)
+  cone_friction: false
+  # contact points are kept up to this far apart, and every body's box is padded by it in
+  # the broadphase (pybullet's 0.02 m made each 12 mm link overlap dozens of others)
+  # [0.0005..0.05]
+  contact_breaking_threshold_m: 0.005
   gravity_m_s2: 9.81
   # simulated time to settle the cables, and again after the objects are dropped [0..10]
   settle_time_s: 1.0

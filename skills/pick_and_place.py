@@ -11,7 +11,8 @@ and its height, the skill plans, for the arm of its choice:
    axis) along the short side;
 4. a straight line up by the object's height plus ``skills.lift_clearance_m`` (the object's
    bottom that far above the table);
-5. a joint move to the same height above the drop point, open the gripper, a joint move home.
+5. a straight line at that height to above the drop point (a joint move between the two could
+   swing the held object low or out of the workspace), open the gripper, a joint move home.
 
 The safety gate keeps every TCP sample inside the workspace box, so the drop point is a
 table point inside the box (its edge region, away from the cables), passed in by the caller.
@@ -83,7 +84,7 @@ class PickAndPlace:
             b.line_move([*centre, grasp_z], "down to the grasp", contact=True)
             b.gripper(0.0)
             b.line_move([*centre, carry_z], "lift", contact=True)
-            b.joint_move(b.ik([*drop, carry_z], yaw_rad, "above the drop point"), "carry")
+            b.line_move([*drop, carry_z], "carry", contact=False)
             b.gripper(FINGER_RANGE_M[1])
             b.joint_move(self.kin.nominal(b.arm), "home")
 

@@ -4,8 +4,8 @@
 first (ties: the larger object). One declutter takes up to ``objects_per_declutter`` objects,
 one per arm, one after the other (the backends run one motion at a time). An object is
 grasped across its short side at its centre and dropped at the free spot of the reachable
-workspace that lies farthest from every cable, hub and other object (and at least
-``drop_clearance_widths`` from them), found on the image alone.
+workspace (``drop_margin_m`` inside the box) that lies farthest from every cable, hub and
+other object (and at least ``drop_clearance_widths`` from them), found on the image alone.
 
 **Divergence points**, in this order:
 1. the point that unblocks the most unresolved traces (those that pass within
@@ -215,8 +215,9 @@ def drop_point(
     need = radius + cfg.drop_clearance_widths * max(result.cable_width_px, 1.0)
     ws = robot_cfg.workspace
     best: tuple[float, tuple[float, float]] | None = None
-    for x_m in np.arange(ws.x_min_m, ws.x_max_m + 1e-9, cfg.drop_grid_m):
-        for y_m in np.arange(ws.y_min_m, ws.y_max_m + 1e-9, cfg.drop_grid_m):
+    m = cfg.drop_margin_m
+    for x_m in np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m):
+        for y_m in np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m):
             u, v = projection.table_to_pixel(float(x_m), float(y_m))
             if not (radius <= u <= result.width - 1 - radius):
                 continue

@@ -44,6 +44,12 @@ def test_pick_and_place_plans_a_gated_sequence(
     assert lifted[2] - grasp.position[2] >= height
     released = kin.tcp_pose(arm, carry.goal).position
     np.testing.assert_allclose(released, [*drop, lifted[2]], atol=1e-3)
+    # The object is carried along a straight line at the lift height, never lower.
+    start, end = lifted, released
+    axis = (end - start) / np.linalg.norm(end - start)
+    for q in carry.positions_rad:
+        p = kin.tcp_pose(arm, q).position - start
+        assert np.linalg.norm(p - (p @ axis) * axis) <= cfg.cartesian.line_deviation_tolerance_m
 
 
 def test_pick_and_place_executes_through_the_gate(

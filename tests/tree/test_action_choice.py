@@ -77,11 +77,11 @@ def test_a_dropped_object_goes_to_free_space_clear_of_cables_and_hubs(trace_cfg,
         gap = np.hypot(max(x0 - xy[0], 0, xy[0] - x1), max(y0 - xy[1], 0, xy[1] - y1))
         assert gap >= need - 2.0
     assert np.hypot(xy[0] - 150.0, xy[1] - 480.0) >= need + 30.0 - 2.0
-    # The spot is inside the reachable workspace box.
+    # The spot is inside the reachable workspace box, with the margin.
     x_m, y_m = AffineProjection().pixel_to_table(xy)
-    ws = trace_cfg.robot.workspace
-    assert ws.x_min_m - 1e-9 <= x_m <= ws.x_max_m + 1e-9
-    assert ws.y_min_m - 1e-9 <= y_m <= ws.y_max_m + 1e-9
+    ws, m = trace_cfg.robot.workspace, trace_cfg.tree.drop_margin_m
+    assert ws.x_min_m + m - 1e-9 <= x_m <= ws.x_max_m - m + 1e-9
+    assert ws.y_min_m + m - 1e-9 <= y_m <= ws.y_max_m - m + 1e-9
 
 
 def test_no_drop_point_when_the_free_space_is_too_small(trace_cfg, steep_scene):

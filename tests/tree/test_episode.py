@@ -140,3 +140,26 @@ def test_the_same_scene_and_config_give_the_same_episode(trace_cfg, kin, shallow
         episode = run_episode(trace_cfg, fake, kin)
         runs.append([(s.action.primitive, s.action.target_xy) for s in episode.steps if s.action])
     assert runs[0] == runs[1]
+
+
+def test_an_object_on_a_cable_is_taken_off_first_and_put_down_elsewhere(
+    trace_cfg, fake, kin, steep_scene
+):
+    import cv2
+
+    image = steep_scene.copy()
+    # A soft-coloured 40 px box (20 mm through the fake camera) on the cables' crossing region.
+    cv2.rectangle(image, (460, 250), (500, 290), (200, 150, 140), -1)
+    fake.show(image)
+    episode = run_episode(with_tree(trace_cfg, max_steps=3), fake, kin)
+    first = episode.steps[0]
+    hiding = [o for o in first.result.objects if o.occludes]
+    assert hiding, "the box hides the cables"
+    action = first.action
+    assert action.primitive is Primitive.DECLUTTER and action.outcome.ok
+    assert np.hypot(action.target_xy[0] - 480, action.target_xy[1] - 270) < 10
+    arm = action.arm
+    assert fake.gripper_commands[:3] == [(arm, 0.025), (arm, 0.0), (arm, 0.025)]
+    # The fake's scene does not change, so the declutter changed nothing: never again there.
+    declutters = [s for s in episode.steps if s.action and s.action.primitive is Primitive.DECLUTTER]
+    assert len(declutters) == 1
