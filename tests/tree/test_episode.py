@@ -161,5 +161,5 @@ def test_an_object_on_a_cable_is_taken_off_first_and_put_down_elsewhere(
     arm = action.arm
     assert fake.gripper_commands[:3] == [(arm, 0.025), (arm, 0.0), (arm, 0.025)]
     # The fake's scene does not change, so the declutter changed nothing: never again there.
-    declutters = [s for s in episode.steps if s.action and s.action.primitive is Primitive.DECLUTTER]
-    assert len(declutters) == 1
+    primitives = [s.action.primitive for s in episode.steps if s.action]
+    assert primitives.count(Primitive.DECLUTTER) == 1
