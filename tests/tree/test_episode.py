@@ -163,3 +163,14 @@ def test_an_object_on_a_cable_is_taken_off_first_and_put_down_elsewhere(
     # The fake's scene does not change, so the declutter changed nothing: never again there.
     primitives = [s.action.primitive for s in episode.steps if s.action]
     assert primitives.count(Primitive.DECLUTTER) == 1
+
+
+def test_the_one_way_baseline_runs_the_same_tree_with_one_trace_per_cable(
+    trace_cfg, fake, kin, steep_scene
+):
+    import dataclasses
+
+    episode = run_episode(dataclasses.replace(trace_cfg, method="one-way"), fake, kin)
+    first = episode.steps[0].result
+    assert len(first.traces) == 2 and len(first.connectors) == 4
+    assert episode.end.reason is EndReason.RESOLVED
