@@ -101,7 +101,7 @@ simulation:
   # the cone took about a quarter of the time of a tier-4 scene's steps)
   cone_friction: false
   # contact points are kept up to this far apart, and every body's box is padded by it in
-  # the broadphase (pybullet's 0.02 m made each 12 mm link overlap dozens of others)
+  # the broadphase (with pybullet's 0.02 m each 12 mm link's box overlaps many others)
   # [0.0005..0.05]
   contact_breaking_threshold_m: 0.005
   gravity_m_s2: 9.81

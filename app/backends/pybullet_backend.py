@@ -253,9 +253,14 @@ class PybulletBackend(RobotBackend):
         if t >= traj.duration_s:
             return traj.goal, np.zeros(7)
         times = traj.times_s
-        q = np.array([np.interp(t, times, traj.positions_rad[:, k]) for k in range(7)])
-        qd = np.array([np.interp(t, times, traj.velocities_rad_s[:, k]) for k in range(7)])
-        return q, qd
+        if len(times) < 2:
+            return traj.goal, np.zeros(7)
+        # linear between the two samples around t, all joints at once (as np.interp would)
+        k = min(max(int(np.searchsorted(times, t, side="right")) - 1, 0), len(times) - 2)
+        span = times[k + 1] - times[k]
+        a = min(max((t - times[k]) / span, 0.0), 1.0) if span > 0 else 1.0
+        pos, vel = traj.positions_rad, traj.velocities_rad_s
+        return pos[k] + a * (pos[k + 1] - pos[k]), vel[k] + a * (vel[k + 1] - vel[k])
 
     def _finish(self, outcome: MotionOutcome) -> None:
         if not outcome.ok:

@@ -132,6 +132,11 @@ class SimulationConfig:
 
     timestep_s: float = field(metadata=bounds(0.0005, 0.02))
     solver_iterations: int = field(metadata=bounds(1, 500))
+    cone_friction: bool
+    """Friction as a cone (pybullet's default) or, cheaper, as a pyramid of two directions."""
+    contact_breaking_threshold_m: float = field(metadata=bounds(0.0005, 0.05))
+    """How far apart two shapes may be and still get contact points (it also pads every
+    body's bounding box for the broadphase)."""
     gravity_m_s2: float = field(metadata=bounds(0.0, 20.0))
     settle_time_s: float = field(metadata=bounds(0.0, 10.0))
 

@@ -228,6 +228,8 @@ class SimWorld:
             fixedTimeStep=sim.timestep_s,
             numSolverIterations=sim.solver_iterations,
             numSubSteps=0,
+            enableConeFriction=int(sim.cone_friction),
+            contactBreakingThreshold=sim.contact_breaking_threshold_m,
             physicsClientId=self.client,
         )
         self.hubs: list[tuple[Hub, int]] = []

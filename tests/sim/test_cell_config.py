@@ -40,6 +40,11 @@ def test_shipped_file_loads_and_matches_the_robot_cell() -> None:
         (lambda d: d["hubs"].update(colour="black"), "hubs: unknown key(s) colour"),
         (lambda d: d["cable"].update(diameter_m=0.5), "cable.diameter_m: 0.5 is outside"),
         (lambda d: d["simulation"].update(solver_iterations=2.5), "expected an integer"),
+        (lambda d: d["simulation"].update(cone_friction=1), "expected true or false"),
+        (
+            lambda d: d["simulation"].update(contact_breaking_threshold_m=0.0),
+            "simulation.contact_breaking_threshold_m: 0.0 is outside",
+        ),
         (lambda d: d["table"].update(colour_rgb=[0.1, 0.1]), "expected 3 values"),
         (
             lambda d: d["table"].update(colour_rgb=[0.1, 0.1, 2.0]),
