@@ -1,3 +1,9 @@
 """The behaviour tests use the tree tests' fixtures."""
 
-from tests.tree.conftest import cfg, kin, trace_cfg  # noqa: F401  (shared fixtures)
+from tests.tree.conftest import (  # noqa: F401  (shared fixtures)
+    cfg,
+    kin,
+    shallow_scene,
+    steep_scene,
+    trace_cfg,
+)
