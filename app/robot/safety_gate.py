@@ -12,7 +12,8 @@ Checks, on every sample:
   both as sampled and as implied by neighbouring samples (so a jump between two samples cannot
   hide behind zero sampled velocities);
 - the TCP inside the workspace box, and above the floor: the free-move floor, or for a motion
-  marked as a contact move the (lower) push height, never below it;
+  marked as a contact move the (lower) push height, never below it (except that a contact move
+  whose arm was pressed below it may climb out, without going lower on the way);
 - the TCP no faster than the Cartesian speed limit;
 - the two arms' capsules (:data:`~app.robot.kinematics.CAPSULE_RADII_M`) at least the minimum
   distance apart, with the other arm where it is now, or moving along ``concurrent`` at the
@@ -175,7 +176,14 @@ def _tcp_checks(traj: JointTrajectory, tcp: np.ndarray, cfg: RobotConfig) -> lis
     else:
         floor = cfg.free_floor_z_m
         label = f"the free-move floor (table + {cfg.floor.free_move_clearance_m} m)"
-    i = _first(tcp[:, 2] < floor)
+    below = tcp[:, 2] < floor
+    if traj.contact and below[0] and not below.all():
+        # The arm was pressed below the push height (by the cables, in contact): a contact
+        # move may still climb out, never going lower on the way.
+        k = int(np.argmin(below))
+        if np.all(np.diff(tcp[: k + 1, 2]) >= -1e-7):
+            below[:k] = False
+    i = _first(below)
     if i is not None:
         reasons.append(
             f"floor: TCP at z {tcp[i, 2]:.4f} m, {1000 * (floor - tcp[i, 2]):.2f} mm below "

@@ -138,6 +138,20 @@ def test_contact_move_below_the_push_height(kin: YumiKinematics, cfg: RobotConfi
     assert "mm below the push height (table + 0.001 m) at z 0.2010 m" in reason
 
 
+def test_an_arm_pressed_below_the_push_height_may_climb_out_but_not_go_lower(
+    kin: YumiKinematics, cfg: RobotConfig
+) -> None:
+    low = cfg.contact_floor_z_m - 0.0002
+    at(kin, "right", (0.35, -0.20, low))
+    lift = planned(plan_line_move(kin, "right", (0.35, -0.20, 0.25), cfg, contact=True))
+    assert kin.tcp_pose("right", lift.start).position[2] < cfg.contact_floor_z_m
+    assert check_motion(lift, kin, cfg).ok
+    # The same start, but a free move, or a contact move sideways at that height: refused.
+    assert not check_motion(dataclasses.replace(lift, contact=False), kin, cfg).ok
+    along = planned(plan_line_move(kin, "right", (0.35, -0.15, low), cfg, contact=True))
+    refused_for(check_motion(along, kin, cfg), "floor: TCP at z 0.20")
+
+
 def test_arm_arm_collision(kin: YumiKinematics, cfg: RobotConfig) -> None:
     """The right arm's TCP driven into the left gripper, waiting at its home."""
     left_tcp = kin.tcp_pose("left").position
