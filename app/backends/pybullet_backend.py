@@ -64,8 +64,10 @@ from app.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
 
-#: Fingers that moved less than this over :data:`_STALL_WINDOW_S` have stopped (on an object).
-_STALL_MOVE_M = 5e-5
+#: Fingers that moved less than this over :data:`_STALL_WINDOW_S` have stopped (on an object):
+#: about a seventh of their free travel in that time (25 mm/s x 60 ms = 1.5 mm). Squeezing a
+#: light object that rests on cables, they still creep by more than 50 um per window.
+_STALL_MOVE_M = 2e-4
 _STALL_WINDOW_S = 0.06
 
 
