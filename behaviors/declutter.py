@@ -45,7 +45,7 @@ class Declutter(SkillExecution):
         self._pending = list(choice.more_targets)
         return choice
 
-    def next_job(self, done: int) -> tuple[tuple[float, float], SkillPlan] | None:
+    def next_job(self) -> tuple[tuple[float, float], SkillPlan] | None:
         """The next object for the other arm (or, if it cannot, either arm)."""
         assert self.choice is not None
         height = self.robot_cfg.skills.declutter_object_height_m

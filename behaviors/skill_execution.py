@@ -65,14 +65,13 @@ class SkillExecution(py_trees.behaviour.Behaviour):
         choice = self.bb.get(keys.CHOICE)
         return choice if choice is not None and choice.primitive is self.primitive else None
 
-    def next_job(self, done: int) -> tuple[tuple[float, float], SkillPlan] | None:
-        """The job after the ``done`` first ones (None: no more). One job by default."""
+    def next_job(self) -> tuple[tuple[float, float], SkillPlan] | None:
+        """The next job once one has succeeded (None: no more). One job by default."""
         return None
 
     # -- the state machine -------------------------------------------------------------
     def initialise(self) -> None:
         self._runner = None
-        self._done = 0
         self._outcome: MotionOutcome | None = None
         self._recovering = False
         self._arm: str | None = None
@@ -114,14 +113,13 @@ class SkillExecution(py_trees.behaviour.Behaviour):
                 self.bb.get(keys.MEMORY).record(
                     self.primitive, self._target, self.bb.get(keys.STEP), outcome.ok
                 )
-                self._done += 1
                 if not outcome.ok:
                     self._outcome = outcome
                     if not self._recover(self._runner.plan.arm):
                         return self._finish()
                     continue
                 self._outcome = outcome
-                job = self.next_job(self._done)
+                job = self.next_job()
                 if job is None:
                     return self._finish()
                 self._start(*job)
