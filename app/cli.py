@@ -372,6 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench_sim)
 
     add_episode_commands(sub)
+    parser.set_defaults(commands=tuple(sub.choices))
     return parser
 
 
@@ -379,9 +380,7 @@ def _with_default_command(parser: argparse.ArgumentParser, argv: Sequence[str]) 
     """``argv`` with ``episode`` put in when it names no command: ``python run.py`` and
     ``python run.py --tier 2 --gui`` run an episode."""
     tokens = list(argv)
-    commands = set()
-    for action in parser._subparsers._group_actions:
-        commands |= set(getattr(action, "choices", {}) or {})
+    commands = parser.get_default("commands")
     if any(t in commands for t in tokens) or any(t in ("-h", "--help") for t in tokens):
         return tokens
     top = [t for t in tokens if t in ("-v", "--verbose")]

@@ -131,10 +131,7 @@ def _candidates(
             len(t.path) > 0 and float(np.min(np.linalg.norm(t.path - d, axis=1))) <= radius
             for t in open_traces
         )
-        tried = sum(
-            a.primitive is primitive and float(np.hypot(*(np.asarray(a.target_xy) - d))) <= place
-            for a in memory.attempts
-        )
+        tried = len(memory.near(primitive, xy, place))
         clearance = plan.clearance_px if isinstance(plan, DilationPlan) else plan.start_clearance_px
         candidates.append(_Candidate(point, plan, primitive, unblocks, tried, clearance))
     candidates.sort(key=lambda c: c.order)
@@ -231,14 +228,19 @@ def drop_point(
     return None if best is None else best[1]
 
 
-def _table_width_m(projection: TableProjection, obj: SceneObject) -> tuple[float, float]:
-    """The object's short side on the table (metres) and its direction (radians from world x)."""
-    c = np.asarray(obj.centre_xy, dtype=float)
-    axis = np.asarray(obj.short_axis, dtype=float)
-    half = 0.5 * obj.short_side_px * axis
+def _short_side_on_table(
+    projection: TableProjection,
+    centre_xy: Sequence[float],
+    short_axis: Sequence[float],
+    short_side_px: float,
+) -> tuple[float, float]:
+    """An object's short side on the table: its length (metres) and its direction (radians
+    from world x)."""
+    c = np.asarray(centre_xy, dtype=float)
+    half = 0.5 * short_side_px * np.asarray(short_axis, dtype=float)
     a = np.asarray(projection.pixel_to_table(c - half))
     b = np.asarray(projection.pixel_to_table(c + half))
-    return float(np.linalg.norm(b - a)), float(np.arctan2(*(b - a)[::-1]))
+    return float(np.linalg.norm(b - a)), float(np.arctan2(b[1] - a[1], b[0] - a[0]))
 
 
 def declutter_targets(
@@ -257,7 +259,9 @@ def declutter_targets(
     opening = 2.0 * FINGER_RANGE_M[1]
     for obj in order:
         xy = _xy(obj.centre_xy)
-        width_m, _ = _table_width_m(projection, obj)
+        width_m, _ = _short_side_on_table(
+            projection, obj.centre_xy, obj.short_axis, obj.short_side_px
+        )
         if width_m > opening - _GRASP_MARGIN_M:
             refusals.append(
                 Refusal(
@@ -292,9 +296,9 @@ def plan_declutter(
 ) -> SkillPlan:
     """The pick-and-place of ``target`` (by ``arm``, or the preferred arm that can)."""
     centre = projection.pixel_to_table(target.centre_xy)
-    c = np.asarray(target.centre_xy)
-    tip = projection.pixel_to_table(c + 10.0 * np.asarray(target.short_axis))
-    angle = float(np.arctan2(tip[1] - centre[1], tip[0] - centre[0]))
+    _, angle = _short_side_on_table(
+        projection, target.centre_xy, target.short_axis, target.short_side_px
+    )
     drop = projection.pixel_to_table(target.drop_xy)
     return pick.plan(centre, angle, object_height_m, drop, arm=arm)
 

@@ -138,6 +138,18 @@ class AttemptMemory:
     def record(self, primitive: Primitive, target_xy: tuple[float, float], step: int, ok: bool):
         self.attempts.append(Attempt(primitive, target_xy, step, ok))
 
+    def near(
+        self, primitive: Primitive, target_xy: tuple[float, float], radius_px: float
+    ) -> list[Attempt]:
+        """The runs of ``primitive`` within ``radius_px`` of ``target_xy`` (the same place)."""
+        x, y = target_xy
+        return [
+            a
+            for a in self.attempts
+            if a.primitive is primitive
+            and float(np.hypot(a.target_xy[0] - x, a.target_xy[1] - y)) <= radius_px
+        ]
+
     def why_not_again(
         self,
         primitive: Primitive,
@@ -147,16 +159,10 @@ class AttemptMemory:
     ) -> str | None:
         """Why ``primitive`` must not run at ``target_xy`` again (None when it may): it ran
         within ``radius_px`` of it and changed nothing, or ran there ``max_attempts`` times."""
-        near = [
-            a
-            for a in self.attempts
-            if a.primitive is primitive
-            and float(np.hypot(a.target_xy[0] - target_xy[0], a.target_xy[1] - target_xy[1]))
-            <= radius_px
-        ]
-        if any(a.changed is False for a in near):
-            step = next(a.step for a in near if a.changed is False)
-            return f"tried here at step {step} and it changed nothing"
+        near = self.near(primitive, target_xy, radius_px)
+        unchanged = [a for a in near if a.changed is False]
+        if unchanged:
+            return f"tried here at step {unchanged[0].step} and it changed nothing"
         if len(near) >= max_attempts:
             return f"tried here {len(near)} times already"
         return None

@@ -36,3 +36,12 @@ def wave(x0: float, x1: float, y: float, amp: float, periods: float, phase: floa
     # Flat near both ends so that each leaves its hub straight.
     envelope = np.sin(np.pi * t) ** 2
     return np.stack([x, y + amp * envelope * np.sin(2 * np.pi * periods * t + phase)], axis=1)
+
+
+def straight(x0: float, x1: float, y_mid: float, angle_deg: float, offset_at_hubs: float):
+    """A straight cable through (middle, ``y_mid``) at ``angle_deg``, bent near both ends to
+    reach its plug at ``offset_at_hubs`` from ``y_mid``."""
+    x = np.linspace(x0, x1, 700)
+    y = y_mid + (x - (x0 + x1) / 2) * np.tan(np.radians(angle_deg))
+    t = np.clip(np.abs(x - (x0 + x1) / 2) / ((x1 - x0) / 2), 0, 1) ** 4
+    return np.stack([x, (1 - t) * y + t * (y_mid + offset_at_hubs)], axis=1)

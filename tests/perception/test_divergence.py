@@ -10,7 +10,7 @@ import numpy as np
 from app.perception.divergence import DivergenceKind
 from app.perception.pipeline import perceive
 from app.scenes.synthetic import render_paths
-from tests.perception.conftest import hubs_for, spec, wave
+from tests.perception.conftest import hubs_for, spec, straight, wave
 
 W, H, CW = 960, 540, 6.0
 
@@ -22,15 +22,6 @@ def _scene(paths, seed):
 def _ends():
     hubs = hubs_for(W, H, CW)
     return hubs[0][2], hubs[1][0]
-
-
-def _straight(x0, x1, angle_deg, offset_at_hubs):
-    """A straight cable through the image centre at ``angle_deg``, bent near the hubs to
-    reach its plug at ``offset_at_hubs`` from the middle."""
-    x = np.linspace(x0, x1, 700)
-    y = H / 2 + (x - (x0 + x1) / 2) * np.tan(np.radians(angle_deg))
-    t = np.clip(np.abs(x - (x0 + x1) / 2) / ((x1 - x0) / 2), 0, 1) ** 4
-    return np.stack([x, (1 - t) * y + t * (H / 2 + offset_at_hubs)], axis=1)
 
 
 def test_only_steep_crossings_give_no_divergence_point_and_every_pair_resolved(cfg):
@@ -45,7 +36,7 @@ def test_only_steep_crossings_give_no_divergence_point_and_every_pair_resolved(c
 def test_a_long_shallow_overlap_is_marked_tangential_where_the_cables_run_together(cfg):
     x0, x1 = _ends()
     # Two cables crossing at 4 degrees lie on each other for about 200 px in the middle.
-    paths = [_straight(x0, x1, 2.0, -20.0), _straight(x0, x1, -2.0, 20.0)]
+    paths = [straight(x0, x1, H / 2, 2.0, -20.0), straight(x0, x1, H / 2, -2.0, 20.0)]
     for seed in range(3):
         result = perceive(_scene(paths, seed).image, cfg)
         points = result.divergence_points
@@ -59,7 +50,7 @@ def test_a_long_shallow_overlap_is_marked_tangential_where_the_cables_run_togeth
 
 def test_a_bundle_of_four_cables_is_a_cluster(cfg):
     x0, x1 = _ends()
-    paths = [_straight(x0, x1, a, -45.0 + 30.0 * k) for k, a in enumerate((-4, -1.5, 1.5, 4))]
+    paths = [straight(x0, x1, H / 2, a, -45.0 + 30.0 * k) for k, a in enumerate((-4, -1.5, 1.5, 4))]
     for seed in range(2):
         result = perceive(_scene(paths, seed).image, cfg)
         near_bundle = [d for d in result.divergence_points if abs(d.xy[0] - W / 2) < 200]
@@ -71,7 +62,7 @@ def test_divergence_points_are_reported_once_and_written_to_traces_json(cfg):
     from app.output.traces_json import traces_document
 
     x0, x1 = _ends()
-    paths = [_straight(x0, x1, 2.0, -20.0), _straight(x0, x1, -2.0, 20.0)]
+    paths = [straight(x0, x1, H / 2, 2.0, -20.0), straight(x0, x1, H / 2, -2.0, 20.0)]
     result = perceive(_scene(paths, 0).image, cfg)
     xy = np.array([d.xy for d in result.divergence_points])
     d = np.linalg.norm(xy[:, None] - xy[None], axis=2) + np.eye(len(xy)) * 1e9

@@ -18,7 +18,7 @@ from app.scenes.synthetic import render_paths
 from app.tree.episode import EpisodeResult, EpisodeRunner
 from app.tree.root import create_root
 from app.tree.tree_config import TraceConfig, load_trace_config
-from tests.perception.conftest import hubs_for, spec, wave
+from tests.perception.conftest import hubs_for, spec, straight, wave
 from tests.robot.conftest import cfg, kin  # noqa: F401  (the robot tests' fixtures, shared)
 from tests.skills.conftest import AffineProjection
 
@@ -32,11 +32,7 @@ def _ends() -> tuple[float, float]:
 
 def _straight(angle_deg: float, offset_at_hubs: float) -> np.ndarray:
     """A straight cable through the image centre at ``angle_deg``, bent near the hubs."""
-    x0, x1 = _ends()
-    x = np.linspace(x0, x1, 700)
-    y = H / 2 + (x - (x0 + x1) / 2) * np.tan(np.radians(angle_deg))
-    t = np.clip(np.abs(x - (x0 + x1) / 2) / ((x1 - x0) / 2), 0, 1) ** 4
-    return np.stack([x, (1 - t) * y + t * (H / 2 + offset_at_hubs)], axis=1)
+    return straight(*_ends(), H / 2, angle_deg, offset_at_hubs)
 
 
 def render(paths: list[np.ndarray], seed: int = 0) -> np.ndarray:
