@@ -228,19 +228,13 @@ def drop_point(
     return None if best is None else best[1]
 
 
-def _short_side_on_table(
-    projection: TableProjection,
-    centre_xy: Sequence[float],
-    short_axis: Sequence[float],
-    short_side_px: float,
-) -> tuple[float, float]:
-    """An object's short side on the table: its length (metres) and its direction (radians
-    from world x)."""
-    c = np.asarray(centre_xy, dtype=float)
-    half = 0.5 * short_side_px * np.asarray(short_axis, dtype=float)
+def _short_side_m(projection: TableProjection, obj: SceneObject) -> float:
+    """The length of an object's short side on the table, metres."""
+    c = np.asarray(obj.centre_xy, dtype=float)
+    half = 0.5 * obj.short_side_px * np.asarray(obj.short_axis, dtype=float)
     a = np.asarray(projection.pixel_to_table(c - half))
     b = np.asarray(projection.pixel_to_table(c + half))
-    return float(np.linalg.norm(b - a)), float(np.arctan2(b[1] - a[1], b[0] - a[0]))
+    return float(np.linalg.norm(b - a))
 
 
 def declutter_targets(
@@ -259,9 +253,7 @@ def declutter_targets(
     opening = 2.0 * FINGER_RANGE_M[1]
     for obj in order:
         xy = _xy(obj.centre_xy)
-        width_m, _ = _short_side_on_table(
-            projection, obj.centre_xy, obj.short_axis, obj.short_side_px
-        )
+        width_m = _short_side_m(projection, obj)
         if width_m > opening - _GRASP_MARGIN_M:
             refusals.append(
                 Refusal(
@@ -296,9 +288,9 @@ def plan_declutter(
 ) -> SkillPlan:
     """The pick-and-place of ``target`` (by ``arm``, or the preferred arm that can)."""
     centre = projection.pixel_to_table(target.centre_xy)
-    _, angle = _short_side_on_table(
-        projection, target.centre_xy, target.short_axis, target.short_side_px
-    )
+    c = np.asarray(target.centre_xy)
+    tip = projection.pixel_to_table(c + 10.0 * np.asarray(target.short_axis))
+    angle = float(np.arctan2(tip[1] - centre[1], tip[0] - centre[0]))
     drop = projection.pixel_to_table(target.drop_xy)
     return pick.plan(centre, angle, object_height_m, drop, arm=arm)
 
