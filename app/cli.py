@@ -7,6 +7,7 @@ stderr and a non-zero exit status, never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import sys
@@ -17,9 +18,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
+from app.learning.train_segmenter import add_training_arguments, train_from_args
 from app.real_cell_cli import add_real_cell_commands
+from app.scenes.backdrops import BACKDROPS
 
 logger = logging.getLogger("trace")
 
@@ -43,6 +47,14 @@ def _out_dir(arg: str | None, default: Path) -> Path:
     return out
 
 
+def _with_segmenter(cfg, segmenter: str | None):
+    """``cfg`` with its segmentation stage's segmenter replaced when one is named."""
+    if segmenter is None:
+        return cfg
+    seg = dataclasses.replace(cfg.segmentation, segmenter=segmenter)
+    return dataclasses.replace(cfg, segmentation=seg)
+
+
 def cmd_trace(args: argparse.Namespace) -> int:
     """Trace every cable in one image; write traces.json and overlay.png."""
     from app.config import load_perception_config
@@ -53,7 +65,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from app.perception.cable_distance import NoPlan, cable_distance
     from app.perception.pipeline import perceive
 
-    cfg = load_perception_config(args.config)
+    cfg = _with_segmenter(load_perception_config(args.config), args.segmenter)
     image_path = Path(args.image)
     rgb = load_image(image_path)
     h, w = rgb.shape[:2]
@@ -73,6 +85,9 @@ def cmd_trace(args: argparse.Namespace) -> int:
     if args.debug is not None:
         dbg = _out_dir(args.debug or None, out / "debug")
         cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
+        if result.segmentation.probability is not None:
+            prob = np.clip(result.segmentation.probability * 255.0 + 0.5, 0, 255)
+            cv2.imwrite(str(dbg / "probability.png"), prob.astype(np.uint8))
         cdt_rgb = distance_picture(cdt, result.cable_width_px)
         cv2.imwrite(str(dbg / "cdt.png"), cv2.cvtColor(cdt_rgb, cv2.COLOR_RGB2BGR))
         cv2.imwrite(str(dbg / "ridges.png"), ridges.astype(np.uint8) * 255)
@@ -81,7 +96,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     kinds = [d.kind.value for d in result.divergence_points]
     paired = len(result.paired_connectors)
     seen = (
-        f"cable width {result.cable_width_px:.1f} px, {result.polarity.value.replace('_', ' ')}"
+        f"cable width {result.cable_width_px:.1f} px, {result.polarity.value.replace('_', ' ')} "
+        f"({result.segmentation.source} mask)"
         if result.cable_width_px > 0
         else "no cables found"
     )
@@ -174,8 +190,6 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
         raise TraceError("--clutter needs the simulated cell (--renderer sim)")
     spec = tier_spec(args.tier, width=args.width, height=args.height, curve_style=args.style)
     if args.polarity:
-        import dataclasses
-
         spec = dataclasses.replace(spec, polarity=args.polarity)
     scene = render_scene(spec, seed=args.seed)
     return scene.image, scene.ground_truth
@@ -205,6 +219,10 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         out_dir=Path(args.out) if args.out else None,
         renderer=args.renderer,
         clutter=args.clutter,
+        backdrop=args.backdrop,
+        segmenters=args.segmenters,
+        threads=args.threads,
+        polarity=args.polarity,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -239,11 +257,24 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train_segmenter(args: argparse.Namespace) -> int:
+    logging.getLogger("app.learning").setLevel(logging.DEBUG if args.verbose else logging.INFO)
+    return train_from_args(args)
+
+
 def _write_table(rows: Sequence[tuple[str, str]], footer: str) -> None:
     """Print a two-column measurement table (markdown) and a footer line."""
     lines = ["| measurement | value |", "|---|---|"]
     lines += [f"| {name} | {value} |" for name, value in rows]
     sys.stdout.write("\n".join([*lines, footer]) + "\n")
+
+
+def _segmenters(text: str) -> list[str]:
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in SEGMENTERS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"segmenters are {', '.join(SEGMENTERS)}; got {text!r}")
+    return names
 
 
 def _tiers(text: str) -> list[int]:
@@ -283,12 +314,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--config", help="a perception YAML overriding robot_config/perception.yaml")
     p.add_argument(
+        "--segmenter", choices=SEGMENTERS, help="override the config's segmentation.segmenter"
+    )
+    p.add_argument(
         "--debug",
         nargs="?",
         const="",
         metavar="DIR",
-        help="also write intermediate images: the cable mask, the Cable Distance Transform and "
-        "its ridges (default: OUT/debug)",
+        help="also write intermediate images: the cable mask, the learned segmenter's "
+        "probability map, the Cable Distance Transform and its ridges (default: OUT/debug)",
     )
     p.add_argument(
         "--ridges", action="store_true", help="draw the ridges of the Cable Distance Transform"
@@ -355,6 +389,29 @@ def build_parser() -> argparse.ArgumentParser:
         default="none",
         help="simulated cell only: objects on the cables, or a textured table",
     )
+    p.add_argument(
+        "--backdrop",
+        choices=BACKDROPS,
+        default="plain",
+        help="synthetic only: a plain table, or a cluttered one (wood, prints, paper, stickers, "
+        "thin lines, shadows)",
+    )
+    p.add_argument(
+        "--segmenters",
+        type=_segmenters,
+        help="comma-separated segmenters to compare on the same scenes (default: the config's)",
+    )
+    p.add_argument(
+        "--polarity",
+        choices=("light_on_dark", "dark_on_light"),
+        default="light_on_dark",
+        help="synthetic only: light cables on a dark table (default) or dark on light",
+    )
+    p.add_argument(
+        "--threads",
+        type=int,
+        help="threads for OpenCV and onnxruntime (1: the time on one core)",
+    )
     p.add_argument("--config", help="a perception YAML overriding the default")
     p.add_argument("--samples", help="also score the scenes (image + JSON pairs) in this folder")
     p.add_argument("--out", help="write bench_perception.json here")
@@ -371,6 +428,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_bench_sim)
+
+    p = sub.add_parser(
+        "train-segmenter",
+        help="train the learned segmenter on generated scenes and export it to ONNX (needs torch)",
+    )
+    add_training_arguments(p)
+    p.set_defaults(func=cmd_train_segmenter)
 
     add_episode_commands(sub)
     add_real_cell_commands(sub)

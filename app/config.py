@@ -15,13 +15,36 @@ from typing import Any
 from app.config_schema import bounded, build_section, read_yaml
 from app.errors import ConfigError
 
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "robot_config"
+REPO_ROOT = Path(__file__).resolve().parent.parent
+CONFIG_DIR = REPO_ROOT / "robot_config"
 DEFAULT_PERCEPTION_CONFIG = CONFIG_DIR / "perception.yaml"
+SEGMENTERS = ("learned", "classical", "auto")
 
 
 @dataclass(frozen=True)
 class SegmentationConfig:
-    """Cable segmentation from the image alone (app/perception/segmentation.py)."""
+    """Cable segmentation from the image alone: classical (app/perception/segmentation.py) or
+    learned (app/perception/learned_segmentation.py)."""
+
+    segmenter: str = field(
+        metadata={
+            "doc": "learned (the ONNX network), classical (top-hat and local threshold) or "
+            "auto (see README: The learned segmenter)"
+        }
+    )
+    model_file: str = field(
+        metadata={"doc": "the learned segmenter's ONNX file; relative paths start at the repo"}
+    )
+    learned_long_side_px: int = bounded(
+        128, 4096, "the learned segmenter sees the image shrunk to at most this long side"
+    )
+    learned_threshold: float = bounded(
+        0.05, 0.95, "a pixel is cable where the learned probability exceeds this"
+    )
+    learned_threads: int = bounded(1, 64, "CPU threads onnxruntime may use for the network")
+    auto_max_foreign_share: float = bounded(
+        0.0, 1.0, "auto: the classical mask unless more than this share of it lies off the learned"
+    )
 
     probe_long_side_px: int = bounded(
         256, 4096, "long side of the downscaled copy on which the cable width is first probed"
@@ -45,6 +68,13 @@ class SegmentationConfig:
     min_component_elongation: float = bounded(
         1.0, 100.0, "a kept component must be at least this many widths long"
     )
+
+    def __post_init__(self) -> None:
+        if self.segmenter not in SEGMENTERS:
+            raise ConfigError(
+                f"segmentation.segmenter: must be one of {', '.join(SEGMENTERS)}, "
+                f"got {self.segmenter!r}"
+            )
 
 
 @dataclass(frozen=True)

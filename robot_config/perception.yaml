@@ -4,6 +4,18 @@
 # A file given with --config only needs the keys it changes.
 
 segmentation:
+  # learned (the ONNX network), classical (top-hat and local threshold) or auto (see README: The learned segmenter)
+  segmenter: auto
+  # the learned segmenter's ONNX file; relative paths start at the repo
+  model_file: app/perception/models/cable_segmenter.onnx
+  # the learned segmenter sees the image shrunk to at most this long side [128..4096]
+  learned_long_side_px: 960
+  # a pixel is cable where the learned probability exceeds this [0.05..0.95]
+  learned_threshold: 0.5
+  # CPU threads onnxruntime may use for the network [1..64]
+  learned_threads: 1
+  # auto: the classical mask unless more than this share of it lies off the learned [0..1]
+  auto_max_foreign_share: 0.02
   # long side of the downscaled copy on which the cable width is first probed [256..4096]
   probe_long_side_px: 960
   # images are processed at a scale where cables are about this wide [3..20]

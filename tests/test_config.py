@@ -48,7 +48,7 @@ def switch_fields() -> list[tuple[str, dataclasses.Field]]:
         (sec, f)
         for sec, cls in SECTIONS.items()
         for f in dataclasses.fields(cls)
-        if "range" not in f.metadata
+        if "range" not in f.metadata and f.type in ("bool", bool)
     ]
 
 
@@ -341,3 +341,16 @@ def test_switches_load_as_booleans_and_refuse_anything_else(
         path = user_file(tmp_path, yaml.safe_dump({sec: {f.name: bad}}), "bad.yaml")
         with pytest.raises(ConfigError, match=f.name):
             load_perception_config(path)
+
+
+def test_the_segmenter_is_one_of_three_and_the_model_file_a_string(tmp_path: Path) -> None:
+    for name in ("learned", "classical", "auto"):
+        path = user_file(tmp_path, yaml.safe_dump({"segmentation": {"segmenter": name}}), "s.yaml")
+        assert load_perception_config(path).segmentation.segmenter == name
+    for bad in ("neural", 1, ""):
+        path = user_file(tmp_path, yaml.safe_dump({"segmentation": {"segmenter": bad}}), "b.yaml")
+        with pytest.raises(ConfigError, match=r"segmentation\.segmenter"):
+            load_perception_config(path)
+    path = user_file(tmp_path, yaml.safe_dump({"segmentation": {"model_file": 3}}), "m.yaml")
+    with pytest.raises(ConfigError, match=r"segmentation\.model_file"):
+        load_perception_config(path)

@@ -17,12 +17,13 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 
-from app.config import PerceptionConfig, load_perception_config
+from app.config import SEGMENTERS, PerceptionConfig, load_perception_config
 from app.errors import TraceError
 from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
@@ -31,6 +32,7 @@ from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
 from app.progress import show_progress
+from app.scenes.synthetic import cable_mask
 
 logger = logging.getLogger(__name__)
 
@@ -56,9 +58,16 @@ class RowStats:
     points: int = 0
     plans_made: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
+    segmentation_s: list[float] = field(default_factory=list)
+    mask_iou: list[float] = field(default_factory=list)
 
-    def add(self, gt: SceneGroundTruth, result: PerceptionResult) -> float:
+    def add(
+        self, gt: SceneGroundTruth, result: PerceptionResult, truth_mask: np.ndarray | None = None
+    ) -> float:
         score = score_scene(gt, [c.path for c in result.cables])
+        self.segmentation_s.append(result.timing_s["segmentation"])
+        if truth_mask is not None:
+            self.mask_iou.append(mask_iou(result, truth_mask))
         self.percents.append(score.percent_correct)
         self.cables += len(gt.cables)
         self.cables_full += score.cables_fully_correct
@@ -77,6 +86,16 @@ class RowStats:
         return score.percent_correct
 
 
+def mask_iou(result: PerceptionResult, truth_mask: np.ndarray) -> float:
+    """Intersection over union of the segmentation mask (brought to the image's size) and the
+    true cable mask."""
+    h, w = truth_mask.shape
+    mask = cv2.resize(result.segmentation.mask, (w, h), interpolation=cv2.INTER_NEAREST) > 0
+    truth = truth_mask > 0
+    union = np.logical_or(mask, truth).sum()
+    return float(np.logical_and(mask, truth).sum() / union) if union else 1.0
+
+
 def connectors_match(gt: SceneGroundTruth, result: PerceptionResult) -> bool:
     """Every true connector found (within the metric's start radius) and none invented."""
     true = np.array([end for c in gt.cables for end in (c.path[0], c.path[-1])], np.float64)
@@ -90,10 +109,13 @@ def connectors_match(gt: SceneGroundTruth, result: PerceptionResult) -> bool:
     return bool((d.min(axis=1) <= r).all() and (d.min(axis=0) <= r).all())
 
 
-def _synthetic_scene(tier: int, seed: int, width: int, height: int, style: str):
+def _synthetic_scene(
+    tier: int, seed: int, width: int, height: int, style: str, backdrop: str, polarity: str
+):
     from app.scenes.synthetic import render_scene, tier_spec
 
-    scene = render_scene(tier_spec(tier, width=width, height=height, curve_style=style), seed)
+    spec = tier_spec(tier, width, height, curve_style=style, backdrop=backdrop, polarity=polarity)
+    scene = render_scene(spec, seed)
     return scene.image, scene.ground_truth
 
 
@@ -102,9 +124,9 @@ def _format_table(rows: list[RowStats]) -> str:
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
         "hallucinated | crossings | departures caught | false points/scene | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
-        "analysis / part 1 |"
+        "analysis / part 1 | seg s/image | mask IoU |"
     )
-    lines = [head, "|" + "---|" * 16]
+    lines = [head, "|" + "---|" * 18]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -117,7 +139,9 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "
-            f"{100 * t.get('analysis', 0) / max(part_one, 1e-9):.0f}% |"
+            f"{100 * t.get('analysis', 0) / max(part_one, 1e-9):.0f}% | "
+            f"{np.mean(r.segmentation_s) if r.segmentation_s else 0:.3f} | "
+            f"{f'{np.mean(r.mask_iou):.3f}' if r.mask_iou else '-'} |"
         )
     return "\n".join(lines)
 
@@ -135,45 +159,70 @@ def run_perception_bench(
     cfg: PerceptionConfig | None = None,
     renderer: str = "synthetic",
     clutter: str = "none",
+    backdrop: str = "plain",
+    segmenters: list[str] | None = None,
+    threads: int | None = None,
+    polarity: str = "light_on_dark",
 ) -> str:
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
 
     ``renderer``: ``"synthetic"`` (the OpenCV drawings, fast) or ``"sim"`` (scenes settled and
     rendered in the simulated cell at its camera's size, with ``clutter``; ``width``,
-    ``height`` and ``curve_style`` are the synthetic renderer's)."""
+    ``height``, ``curve_style``, ``backdrop`` and ``polarity`` are the synthetic renderer's).
+    ``segmenters``: each scene is traced once with each of these segmenters, one row per tier
+    and segmenter (default: the config's own). ``threads``: OpenCV's and onnxruntime's thread
+    count (1 measures the time on one core; default: as configured)."""
     if renderer not in ("synthetic", "sim"):
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
         raise TraceError("clutter needs the simulated cell (renderer sim)")
+    if renderer == "sim" and (backdrop != "plain" or polarity != "light_on_dark"):
+        raise TraceError("backdrop and polarity are options of the synthetic renderer")
     if renderer == "sim":
         from app.sim.sim_scene import render_sim_scene  # pybullet only when it is asked for
 
     if samples_dir and not Path(samples_dir).is_dir():
         raise TraceError(f"{samples_dir}: no such folder")
-    cfg = cfg or load_perception_config(config_path)
+    base = cfg or load_perception_config(config_path)
+    names = segmenters or [base.segmentation.segmenter]
+    for name in names:
+        if name not in SEGMENTERS:
+            raise TraceError(f"segmenter must be one of {', '.join(SEGMENTERS)}, got {name!r}")
+    if threads is not None:
+        if threads < 1:
+            raise TraceError(f"threads must be >= 1, got {threads}")
+        cv2.setNumThreads(threads)
+        base = replace(base, segmentation=replace(base.segmentation, learned_threads=threads))
+    cfgs = {n: replace(base, segmentation=replace(base.segmentation, segmenter=n)) for n in names}
     rows: list[RowStats] = []
     total = len(tiers) * per_tier
     done = 0
     started = time.perf_counter()
     for tier in tiers:
         if renderer == "sim":
-            row = RowStats(name=f"tier {tier} (simulated cell, clutter {clutter})")
+            label = f"tier {tier} (simulated cell, clutter {clutter}"
         else:
-            row = RowStats(name=f"tier {tier} ({width}x{height}, {curve_style})")
+            cables = "dark cables" if polarity == "dark_on_light" else "light cables"
+            label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
+        tier_rows = {n: RowStats(name=f"{label}, {n})") for n in names}
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
             if renderer == "sim":
                 image, truth = render_sim_scene(tier, scene_seed, clutter)
             else:
-                image, truth = _synthetic_scene(tier, scene_seed, width, height, curve_style)
+                image, truth = _synthetic_scene(
+                    tier, scene_seed, width, height, curve_style, backdrop, polarity
+                )
             gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
-            pct = row.add(gt, perceive(image, cfg))
-            logger.info("tier %d seed %d: %.1f%%", tier, scene_seed, pct)
+            truth_mask = cable_mask(truth) if clutter != "foreground" else None
+            for n in names:
+                pct = tier_rows[n].add(gt, perceive(image, cfgs[n]), truth_mask)
+                logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
             done += 1
             show_progress(done, total, "bench")
-        rows.append(row)
+        rows.extend(tier_rows.values())
     if samples_dir:
-        row = RowStats(name=f"samples: {Path(samples_dir).name}")
+        sample_rows = {n: RowStats(name=f"samples: {Path(samples_dir).name}, {n}") for n in names}
         for gt_path in sorted(Path(samples_dir).glob("*.json")):
             image = next(
                 (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),
@@ -181,11 +230,14 @@ def run_perception_bench(
             )
             if image is None:
                 continue
-            row.add(load_ground_truth(gt_path), perceive(load_image(image), cfg))
-        rows.append(row)
+            rgb, gt = load_image(image), load_ground_truth(gt_path)
+            for n in names:
+                sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
+        rows.extend(sample_rows.values())
     table = _format_table(rows)
     elapsed = time.perf_counter() - started
-    table += f"\n(seed {seed}, {elapsed:.0f} s wall, single process)"
+    cores = f", {threads} thread(s)" if threads is not None else ""
+    table += f"\n(seed {seed}, {elapsed:.0f} s wall, single process{cores})"
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "bench_perception.json").write_text(

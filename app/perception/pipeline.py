@@ -30,7 +30,8 @@ from app.perception.motion_plans import MotionPlan, plan_for
 from app.perception.objects import SceneObject, detect_objects, mark_occlusions
 from app.perception.one_way import one_way_cables, one_way_starts, stop_triggers
 from app.perception.pairing import CableResult, pair_traces
-from app.perception.segmentation import CableMask, segment_cables
+from app.perception.segmentation import CableMask
+from app.perception.segmenters import segment
 from app.perception.tracer import CableTracer
 from app.perception.types import Connector, Hub, Polarity, Trace
 
@@ -92,7 +93,7 @@ def perceive(
     timing: dict[str, float] = {}
     warnings: list[str] = []
 
-    seg = segment_cables(rgb, cfg.segmentation)
+    seg = segment(rgb, cfg.segmentation)
     t1 = time.perf_counter()
     timing["segmentation"] = t1 - t0
 

@@ -41,6 +41,9 @@ class CableMask:
     noise: float  # sensor noise estimate, grey levels (image scale)
     contrast: float  # median cable contrast over the table, grey levels
     gray_work: np.ndarray  # working-scale grey image, float32
+    # The learned segmenter's cable probability, at its network's scale (None: classical).
+    probability: np.ndarray | None = None
+    source: str = "classical"  # which segmenter made the mask: classical or learned
 
     @property
     def width_work(self) -> float:
@@ -153,7 +156,7 @@ def _threshold(response: np.ndarray, noise: float, width: float, cfg: Segmentati
     return mask, contrast
 
 
-def _remove_small(mask: np.ndarray, width: float, cfg: SegmentationConfig) -> np.ndarray:
+def remove_small_components(mask: np.ndarray, width: float, cfg: SegmentationConfig) -> np.ndarray:
     """Drop components too small or too compact to be a piece of cable."""
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     if n <= 1:
@@ -188,7 +191,7 @@ def _segment_at(gray: np.ndarray, polarity: Polarity, noise: float, width: float
     mask, contrast = _threshold(response, noise_after, width, cfg)
     if mask.any():
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
-        mask = _remove_small(mask, width, cfg)
+        mask = remove_small_components(mask, width, cfg)
     return mask, contrast
 
 

@@ -50,6 +50,7 @@ from scipy.spatial import cKDTree
 from scipy.special import ndtri
 
 from app.errors import TraceError
+from app.scenes.backdrops import BACKDROPS, Backdrop, cluttered_backdrop
 
 logger = logging.getLogger(__name__)
 
@@ -128,6 +129,11 @@ class SceneSpec:
     curve_style: str = "smooth"
     """``"smooth"``: calm cables, bends of >= 2.5 widths radius. ``"wild"``: also hairpins,
     teardrop loops, sharp S-bends and curls at the plugs, bends down to 0.6 widths radius."""
+    backdrop: str = "plain"
+    """``"plain"``: the table is one grey level (plus ``texture_strength``). ``"cluttered"``:
+    wood grain, printed patterns, paper, coloured patches, thin lines, blobs and shadows
+    (:mod:`app.scenes.backdrops`), drawn from their own generator so that the cables are those
+    of the plain scene with the same seed."""
 
     def __post_init__(self) -> None:
         """Reject values that cannot be rendered, with a message that says which."""
@@ -145,6 +151,8 @@ class SceneSpec:
             raise SceneError(f"polarity must be one of {POLARITIES}, got {self.polarity!r}")
         if self.curve_style not in CURVE_STYLES:
             raise SceneError(f"curve_style must be one of {CURVE_STYLES}, got {self.curve_style!r}")
+        if self.backdrop not in BACKDROPS:
+            raise SceneError(f"backdrop must be one of {BACKDROPS}, got {self.backdrop!r}")
         if self.n_hubs < 0 or self.n_hubs % 2:
             raise SceneError(f"n_hubs must be an even number >= 0, got {self.n_hubs}")
         for name in ("noise_sigma", "blur_sigma", "lighting_gradient", "vignette"):
@@ -1714,11 +1722,17 @@ def _draw(
     paths: list[np.ndarray],
     hubs: list[tuple[int, int, int, int]],
     plugs: list[np.ndarray],
+    backdrop: Backdrop | None = None,
 ) -> np.ndarray:
-    """Render paths (first at the bottom), hubs and plugs (corner arrays) as RGB uint8."""
+    """Render paths (first at the bottom), hubs and plugs (corner arrays) as RGB uint8, on
+    ``backdrop`` when given (its tint stays off the cables, hubs and plugs)."""
     h_img, w_img, w = spec.height, spec.width, spec.cable_width_px
-    lum = np.full((h_img, w_img), look.table, dtype=np.float32)
-    if spec.texture_strength > 0:
+    if backdrop is None:
+        lum = np.full((h_img, w_img), look.table, dtype=np.float32)
+        tint = None
+    else:
+        lum, tint = backdrop.lum.copy(), backdrop.tint.copy()
+    if spec.texture_strength > 0 and backdrop is None:
         lum += np.float32(spec.texture_strength) * _texture(rng, h_img, w_img)
     thick = max(1, round(w))
     draw_paths = [_for_drawing(p) for p in paths]
@@ -1743,6 +1757,8 @@ def _draw(
         inset = max(2, round(0.1 * (x1 - x0)))
         cv2.rectangle(lum, (x0 + inset, y0 + inset), (x1 - inset, y1 - inset), 0.8 * look.hub, -1)
         cv2.rectangle(lum, (x0, y0), (x1, y1), look.hub + 10.0, 1)
+        if tint is not None:
+            tint[y0 : y1 + 1, x0 : x1 + 1] = 1.0
 
     rim = max(1.0, 0.15 * w)
     core_sigma = max(0.3, 0.18 * w)
@@ -1770,11 +1786,17 @@ def _draw(
         colour = look.cable_edge + shade * core[ys, xs]
         v += body[ys, xs] * np.float32(1 / 255.0) * (colour - v)
         lum[y0 + ys, x0 + xs] = v
+        if tint is not None:
+            t = tint[y0 + ys, x0 + xs]
+            t += (outer[ys, xs, None] * np.float32(1 / 255.0)) * (1.0 - t)
+            tint[y0 + ys, x0 + xs] = t
 
     for corners in plugs:
         cv2.fillConvexPoly(lum, _fixed(corners), 0.65 * look.plug, cv2.LINE_8, _SHIFT)
         mid = corners.mean(axis=0)
         cv2.fillConvexPoly(lum, _fixed(mid + 0.82 * (corners - mid)), look.plug, cv2.LINE_8, _SHIFT)
+        if tint is not None:
+            cv2.fillConvexPoly(tint, _fixed(corners), (1.0, 1.0, 1.0), cv2.LINE_8, _SHIFT)
 
     if spec.lighting_gradient > 0 or spec.vignette > 0:
         yy = np.arange(h_img, dtype=np.float32)[:, None] - np.float32((h_img - 1) / 2)
@@ -1789,14 +1811,15 @@ def _draw(
     if spec.blur_sigma > 0:
         lum = cv2.GaussianBlur(lum, (0, 0), spec.blur_sigma)
     channels = []
-    for gain in look.white_balance:  # saturating, rounding conversion to uint8
+    for c, gain in enumerate(look.white_balance):  # saturating, rounding conversion to uint8
+        lum_c = lum if tint is None else lum * tint[..., c]
         if spec.noise_sigma > 0:
             noise = _gaussian_noise(rng, lum.shape)
             channels.append(
-                cv2.addWeighted(lum, gain, noise, spec.noise_sigma, 0.0, dtype=cv2.CV_8U)
+                cv2.addWeighted(lum_c, gain, noise, spec.noise_sigma, 0.0, dtype=cv2.CV_8U)
             )
         else:
-            channels.append(cv2.convertScaleAbs(np.maximum(lum, 0), alpha=gain))
+            channels.append(cv2.convertScaleAbs(np.maximum(lum_c, 0), alpha=gain))
     return cv2.merge(channels)
 
 
@@ -1841,6 +1864,19 @@ def _gt_path(poly: np.ndarray) -> np.ndarray:
     return np.round(_resample(poly, PATH_STEP_PX), 2)
 
 
+def _backdrop(spec: SceneSpec, look: _Look, seed: int) -> Backdrop | None:
+    """The spec's backdrop, from a generator of its own (None for a plain table)."""
+    if spec.backdrop == "plain":
+        return None
+    rng = np.random.default_rng([seed, 0xBAC])
+    level = 0.5 * (look.cable_centre + look.cable_edge)
+    bd = cluttered_backdrop(rng, spec.height, spec.width, look.table, spec.cable_width_px, level)
+    if spec.texture_strength > 0:
+        tex = _texture(rng, spec.height, spec.width)
+        return Backdrop(lum=bd.lum + np.float32(spec.texture_strength) * tex, tint=bd.tint)
+    return bd
+
+
 def render_scene(spec: SceneSpec, seed: int) -> RenderedScene:
     """Render a random scene; all randomness comes from ``np.random.default_rng(seed)``."""
     rng = np.random.default_rng(seed)
@@ -1855,7 +1891,7 @@ def render_scene(spec: SceneSpec, seed: int) -> RenderedScene:
         for c in (_plug_corners(p[0], out, *size), _plug_corners(p[-1], back, *size))
     ]
     look = _sample_look(spec, rng)
-    image = _draw(spec, look, rng, paths, layout.hubs, plugs)
+    image = _draw(spec, look, rng, paths, layout.hubs, plugs, _backdrop(spec, look, seed))
     gt = _ground_truth(spec, seed, paths, [list(b) for b in layout.hubs], made)
     logger.debug(
         "scene %d: %d crossings, %d tangential", seed, gt["crossings"], gt["tangential_crossings"]
@@ -1897,6 +1933,24 @@ def render_paths(
             plugs.append(_plug_corners(p[0], p[k] - p[0], *size))
             plugs.append(_plug_corners(p[-1], p[-1 - k] - p[-1], *size))
     look = _sample_look(spec, rng)
-    image = _draw(spec, look, rng, gt_paths, hub_boxes, plugs)
+    image = _draw(spec, look, rng, gt_paths, hub_boxes, plugs, _backdrop(spec, look, seed))
     gt = _ground_truth(spec, seed, gt_paths, [list(b) for b in hub_boxes], 0)
     return RenderedScene(image=image, ground_truth=gt)
+
+
+def cable_mask(ground_truth: dict) -> np.ndarray:
+    """The pixels a scene's cables and their plugs cover (uint8, 1 = cable), from its ground
+    truth (CONTRACTS.md §2): the label the learned segmenter is trained on. Plugs count as
+    cable, since tracing starts at them; they are drawn at this generator's plug size."""
+    mask = np.zeros((int(ground_truth["height"]), int(ground_truth["width"])), np.uint8)
+    width = float(ground_truth["cable_width_px"])
+    ppcm = float(ground_truth["px_per_cm"])
+    size = PLUG_LENGTH_CM * ppcm, max(PLUG_WIDTH_CM * ppcm, 1.6 * width)
+    for cable in ground_truth["cables"]:
+        p = np.asarray(cable["path"], dtype=float)
+        cv2.polylines(mask, [_fixed(p)], False, 1, max(1, round(width)), cv2.LINE_8, _SHIFT)
+        if ground_truth["hubs"] and len(p) >= 2:
+            k = min(len(p) - 1, 8)
+            for tip, ahead in ((p[0], p[k]), (p[-1], p[-1 - k])):
+                cv2.fillConvexPoly(mask, _fixed(_plug_corners(tip, ahead - tip, *size)), 1)
+    return mask
