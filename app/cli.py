@@ -188,7 +188,9 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
 
     if args.clutter != "none":
         raise TraceError("--clutter needs the simulated cell (--renderer sim)")
-    spec = tier_spec(args.tier, width=args.width, height=args.height, curve_style=args.style)
+    spec = tier_spec(
+        args.tier, args.width, args.height, curve_style=args.style, backdrop=args.backdrop
+    )
     if args.polarity:
         spec = dataclasses.replace(spec, polarity=args.polarity)
     scene = render_scene(spec, seed=args.seed)
@@ -198,8 +200,8 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
 def _sim_scene(args: argparse.Namespace) -> tuple:
     from app.sim.sim_scene import render_sim_scene
 
-    if args.polarity or args.style != "smooth":
-        raise TraceError("--polarity and --style are options of the synthetic renderer")
+    if args.polarity or args.style != "smooth" or args.backdrop != "plain":
+        raise TraceError("--polarity, --style and --backdrop are options of the synthetic renderer")
     return render_sim_scene(args.tier, args.seed, args.clutter, (args.width, args.height))
 
 
@@ -353,6 +355,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
     p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"), help="synthetic only")
+    p.add_argument(
+        "--backdrop",
+        choices=BACKDROPS,
+        default="plain",
+        help="synthetic only: a plain or a cluttered table",
+    )
     p.add_argument(
         "--style",
         choices=("smooth", "wild"),

@@ -645,3 +645,26 @@ def test_scene_synthetic_renderer_and_its_option_errors(
     assert main(["scene", "--width", "1000", "--height", "1000"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("error: ") for line in err)
+
+
+def test_scene_draws_a_cluttered_table_and_trace_names_the_mask_it_used(tmp_path: Path) -> None:
+    args = ("--renderer", "synthetic", "--tier", "1", "--seed", "3", "--width", "640")
+    plain, out = tmp_path / "plain", tmp_path / "cluttered"
+    assert main(["scene", *args, "--height", "360", "--out", str(plain)]) == 0
+    assert (
+        main(["scene", *args, "--height", "360", "--backdrop", "cluttered", "--out", str(out)]) == 0
+    )
+    (image,) = [p for p in out.glob("*.png") if not p.stem.endswith("_truth")]
+    same_truth = json.loads((plain / image.with_suffix(".json").name).read_text())
+    assert json.loads(image.with_suffix(".json").read_text()) == same_truth  # same cables
+    assert not np.array_equal(cv2.imread(str(image)), cv2.imread(str(plain / image.name)))
+    proc = run_cli("trace", image, "--out", tmp_path / "tr", "--segmenter", "learned", "--debug")
+    assert proc.returncode == 0, proc.stderr
+    assert "(learned mask)" in proc.stdout
+    prob = cv2.imread(str(tmp_path / "tr" / "debug" / "probability.png"), cv2.IMREAD_GRAYSCALE)
+    assert prob is not None and prob.shape == (360, 640)
+
+
+def test_scene_refuses_a_backdrop_for_the_simulated_cell(capsys: pytest.CaptureFixture) -> None:
+    assert main(["scene", "--renderer", "sim", "--backdrop", "cluttered"]) == 2
+    assert "synthetic renderer" in capsys.readouterr().err
