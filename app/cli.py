@@ -225,6 +225,8 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         segmenters=args.segmenters,
         threads=args.threads,
         polarity=args.polarity,
+        given_starts=args.true_starts,
+        grey=args.grey,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -415,6 +417,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="light_on_dark",
         help="synthetic only: light cables on a dark table (default) or dark on light",
     )
+    p.add_argument(
+        "--true-starts",
+        action="store_true",
+        help="trace from both true ends of every cable (like trace --starts), not from the "
+        "connectors found in the image",
+    )
+    p.add_argument("--grey", action="store_true", help="turn every image grey before tracing")
     p.add_argument(
         "--threads",
         type=int,

@@ -163,6 +163,8 @@ def run_perception_bench(
     segmenters: list[str] | None = None,
     threads: int | None = None,
     polarity: str = "light_on_dark",
+    given_starts: bool = False,
+    grey: bool = False,
 ) -> str:
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
 
@@ -171,7 +173,9 @@ def run_perception_bench(
     ``height``, ``curve_style``, ``backdrop`` and ``polarity`` are the synthetic renderer's).
     ``segmenters``: each scene is traced once with each of these segmenters, one row per tier
     and segmenter (default: the config's own). ``threads``: OpenCV's and onnxruntime's thread
-    count (1 measures the time on one core; default: as configured)."""
+    count (1 measures the time on one core; default: as configured). ``given_starts``: trace
+    from both true ends of every cable (like ``trace --starts``) instead of the connectors
+    found in the image. ``grey``: the image is turned grey (three equal channels) first."""
     if renderer not in ("synthetic", "sim"):
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
@@ -204,6 +208,8 @@ def run_perception_bench(
         else:
             cables = "dark cables" if polarity == "dark_on_light" else "light cables"
             label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
+        label += ", grey" if grey else ""
+        label += ", true starts" if given_starts else ""
         tier_rows = {n: RowStats(name=f"{label}, {n})") for n in names}
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
@@ -215,8 +221,16 @@ def run_perception_bench(
                 )
             gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
             truth_mask = cable_mask(truth) if clutter != "foreground" else None
+            if grey:
+                image = cv2.cvtColor(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB)
+            starts = (
+                [tuple(end) for c in gt.cables for end in (c.path[0], c.path[-1])]
+                if given_starts
+                else None
+            )
             for n in names:
-                pct = tier_rows[n].add(gt, perceive(image, cfgs[n]), truth_mask)
+                result = perceive(image, cfgs[n], starts=starts)
+                pct = tier_rows[n].add(gt, result, truth_mask)
                 logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
             done += 1
             show_progress(done, total, "bench")

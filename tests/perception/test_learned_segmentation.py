@@ -123,3 +123,21 @@ def test_the_pipeline_traces_a_cluttered_scene_better_with_the_default_segmenter
         result = perceive(scene.image, run_cfg)
         pct[name] = score_scene(gt, [c.path for c in result.cables]).percent_correct
     assert pct[cfg.segmentation.segmenter] >= pct["classical"], pct
+
+
+@pytest.mark.parametrize(
+    ("backdrop", "polarity", "chosen"),
+    [
+        ("plain", "light_on_dark", "classical"),
+        ("plain", "dark_on_light", "classical"),
+        ("cluttered", "light_on_dark", "learned"),
+        ("cluttered", "dark_on_light", "classical"),  # the learned mask is not trusted there yet
+    ],
+)
+def test_auto_takes_the_learned_mask_only_for_light_cables_on_clutter(
+    cfg, backdrop, polarity, chosen
+):
+    scene = render_scene(tier_spec(2, 960, 540, backdrop=backdrop, polarity=polarity), SEEDS[3])
+    seg = segment(scene.image, _seg_cfg(cfg, segmenter="auto"))
+    assert seg.source == chosen
+    assert seg.probability is not None  # the map is kept for --debug whichever mask is used
