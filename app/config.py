@@ -113,6 +113,9 @@ class TracerConfig:
     """The single-cable tracer (app/perception/tracer.py)."""
 
     step_widths: float = bounded(0.2, 3.0, "step length, in cable widths")
+    start_snap_widths: float = bounded(
+        0.5, 10.0, "a start off the cable moves to the nearest cable pixel within this distance"
+    )
     lookahead_widths: float = bounded(0.5, 10.0, "how far ahead each heading is tested")
     max_turn_deg: float = bounded(5.0, 90.0, "largest heading change in one step")
     n_headings: int = bounded(3, 91, "candidate headings tested per step")

@@ -60,6 +60,8 @@ hubs:
 tracer:
   # step length, in cable widths [0.2..3]
   step_widths: 0.8
+  # a start off the cable moves to the nearest cable pixel within this distance [0.5..10]
+  start_snap_widths: 4.0
   # how far ahead each heading is tested [0.5..10]
   lookahead_widths: 4.0
   # largest heading change in one step [5..90]

@@ -5,14 +5,12 @@
 * ``classical``: the top-hat and local-threshold segmenter (app/perception/segmentation.py);
 * ``learned``: the ONNX network (app/perception/learned_segmentation.py);
 * ``auto``: both, and the classical mask unless a share of it larger than
-  ``auto_max_foreign_share`` lies off the learned mask (farther than a cable width from it)
-  and the cables are light. On a plain table the classical mask, drawn at the image's own
+  ``auto_max_foreign_share`` lies off the learned mask (farther than a cable width from it).
+  On a plain table the classical mask, drawn at the image's own
   resolution and tuned with the rest of the pipeline, holds nothing the network does not also
   call cable (a share of 0.000 on every generated plain scene, either polarity); clutter
   (prints, paper, stickers, thin lines) enters the classical mask and not the learned one
-  (shares of 0.07-0.82). Dark cables keep the classical mask: on them the learned mask, though
-  closer to the truth pixel by pixel, breaks where the tracer needs it whole (measured in the
-  README).
+  (shares of 0.07-0.82).
 
 The learned and auto segmenters need the model file: a missing or broken one is an error that
 names the file, never a quiet switch to the classical segmenter.
@@ -29,7 +27,6 @@ import numpy as np
 from app.config import SegmentationConfig
 from app.perception.learned_segmentation import segment_cables_learned
 from app.perception.segmentation import CableMask, segment_cables
-from app.perception.types import Polarity
 
 logger = logging.getLogger(__name__)
 
@@ -43,14 +40,10 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
         return learned
     classical = segment_cables(rgb, cfg)
     foreign = foreign_share(classical, learned)
-    cluttered = foreign > cfg.auto_max_foreign_share
-    # Dark cables: the learned mask traces worse than the classical one even on cluttered
-    # tables (README, "The learned segmenter"), so auto does not use it for them yet.
-    chosen = learned if cluttered and learned.polarity is Polarity.LIGHT_ON_DARK else classical
+    chosen = learned if foreign > cfg.auto_max_foreign_share else classical
     logger.info(
-        "auto segmenter: %.3f of the classical mask lies off the learned one, %s: the %s mask",
+        "auto segmenter: %.3f of the classical mask lies off the learned one: the %s mask",
         foreign,
-        learned.polarity.value,
         chosen.source,
     )
     return dataclasses.replace(chosen, probability=learned.probability)

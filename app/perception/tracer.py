@@ -272,8 +272,10 @@ class CableTracer:
         return float(angles[best[len(best) // 2]])
 
     def _snap_to_cable(self, x: float, y: float) -> tuple[float, float] | None:
-        """The nearest cable pixel within two cable widths, or None."""
-        r = int(math.ceil(2.0 * self._width))
+        """The nearest cable pixel within ``start_snap_widths``, or None. A start at a
+        connector may lie on a plug the mask does not hold (a grey plug on a light table),
+        about a plug's length (1.5 cm) from where the cable begins."""
+        r = int(math.ceil(self._cfg.start_snap_widths * self._width))
         x0, y0 = max(0, int(x) - r), max(0, int(y) - r)
         win = self._mask[y0 : int(y) + r + 1, x0 : int(x) + r + 1]
         ys, xs = np.nonzero(win)

@@ -131,12 +131,10 @@ def test_the_pipeline_traces_a_cluttered_scene_better_with_the_default_segmenter
         ("plain", "light_on_dark", "classical"),
         ("plain", "dark_on_light", "classical"),
         ("cluttered", "light_on_dark", "learned"),
-        ("cluttered", "dark_on_light", "classical"),  # the learned mask is not trusted there yet
+        ("cluttered", "dark_on_light", "learned"),
     ],
 )
-def test_auto_takes_the_learned_mask_only_for_light_cables_on_clutter(
-    cfg, backdrop, polarity, chosen
-):
+def test_auto_takes_the_learned_mask_on_clutter_only(cfg, backdrop, polarity, chosen):
     scene = render_scene(tier_spec(2, 960, 540, backdrop=backdrop, polarity=polarity), SEEDS[3])
     seg = segment(scene.image, _seg_cfg(cfg, segmenter="auto"))
     assert seg.source == chosen
