@@ -237,3 +237,21 @@ def test_a_trace_back_at_its_own_hub_is_not_a_pair_unless_configured(cfg):
     )
     lenient = perceive(scene.image, lenient_cfg)
     assert [c.resolved for c in lenient.cables] == [True]
+
+
+def test_a_start_a_plugs_length_short_of_the_cable_still_reaches_it(cfg):
+    """A user's start on a plug the mask does not hold lies about 3 widths before the cable."""
+    from app.perception.types import StopReason
+    from app.scenes.synthetic import render_paths
+    from tests.perception.conftest import spec, wave
+
+    path = wave(200.0, 800.0, 270.0, 60.0, 1.0)
+    scene = render_paths([path], spec(cable_width_px=6.0), seed=2)
+    width = scene.ground_truth["cable_width_px"]
+    start = (path[0, 0] - 3.5 * width, path[0, 1])
+    result = perceive(scene.image, cfg, starts=[start])
+    trace = result.traces[0]
+    assert trace.stop is not StopReason.NOT_ON_CABLE
+    assert np.asarray(trace.path)[:, 0].max() > 700.0  # it followed the cable across
+    far = (path[0, 0] - 8.0 * width, path[0, 1])  # too far from any cable: an honest refusal
+    assert perceive(scene.image, cfg, starts=[far]).traces[0].stop is StopReason.NOT_ON_CABLE
