@@ -47,14 +47,6 @@ def _out_dir(arg: str | None, default: Path) -> Path:
     return out
 
 
-def _with_segmenter(cfg, segmenter: str | None):
-    """``cfg`` with its segmentation stage's segmenter replaced when one is named."""
-    if segmenter is None:
-        return cfg
-    seg = dataclasses.replace(cfg.segmentation, segmenter=segmenter)
-    return dataclasses.replace(cfg, segmentation=seg)
-
-
 def cmd_trace(args: argparse.Namespace) -> int:
     """Trace every cable in one image; write traces.json and overlay.png."""
     from app.config import load_perception_config
@@ -65,7 +57,9 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from app.perception.cable_distance import NoPlan, cable_distance
     from app.perception.pipeline import perceive
 
-    cfg = _with_segmenter(load_perception_config(args.config), args.segmenter)
+    cfg = load_perception_config(args.config)
+    if args.segmenter is not None:
+        cfg = cfg.with_segmentation(segmenter=args.segmenter)
     image_path = Path(args.image)
     rgb = load_image(image_path)
     h, w = rgb.shape[:2]

@@ -8,7 +8,7 @@ typo must not silently fall back to a default), every type and every range.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -277,6 +277,10 @@ class PerceptionConfig:
     divergence: DivergenceConfig
     plans: PlanConfig
     objects: ObjectsConfig
+
+    def with_segmentation(self, **changes: Any) -> PerceptionConfig:
+        """This config with some segmentation settings changed."""
+        return replace(self, segmentation=replace(self.segmentation, **changes))
 
 
 def _merge(base: Any, override: Any, where: str) -> Any:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import cv2
@@ -67,7 +67,7 @@ class RowStats:
         score = score_scene(gt, [c.path for c in result.cables])
         self.segmentation_s.append(result.timing_s["segmentation"])
         if truth_mask is not None:
-            self.mask_iou.append(mask_iou(result, truth_mask))
+            self.mask_iou.append(mask_iou(result.segmentation.mask, truth_mask))
         self.percents.append(score.percent_correct)
         self.cables += len(gt.cables)
         self.cables_full += score.cables_fully_correct
@@ -86,11 +86,11 @@ class RowStats:
         return score.percent_correct
 
 
-def mask_iou(result: PerceptionResult, truth_mask: np.ndarray) -> float:
-    """Intersection over union of the segmentation mask (brought to the image's size) and the
+def mask_iou(mask: np.ndarray, truth_mask: np.ndarray) -> float:
+    """Intersection over union of a segmentation mask (brought to the image's size) and the
     true cable mask."""
     h, w = truth_mask.shape
-    mask = cv2.resize(result.segmentation.mask, (w, h), interpolation=cv2.INTER_NEAREST) > 0
+    mask = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST) > 0
     truth = truth_mask > 0
     union = np.logical_or(mask, truth).sum()
     return float(np.logical_and(mask, truth).sum() / union) if union else 1.0
@@ -196,8 +196,8 @@ def run_perception_bench(
         if threads < 1:
             raise TraceError(f"threads must be >= 1, got {threads}")
         cv2.setNumThreads(threads)
-        base = replace(base, segmentation=replace(base.segmentation, learned_threads=threads))
-    cfgs = {n: replace(base, segmentation=replace(base.segmentation, segmenter=n)) for n in names}
+        base = base.with_segmentation(learned_threads=threads)
+    cfgs = {n: base.with_segmentation(segmenter=n) for n in names}
     rows: list[RowStats] = []
     total = len(tiers) * per_tier
     done = 0

@@ -30,7 +30,9 @@ from app.perception.segmentation import (
     estimate_noise,
     measure_width,
     remove_small_components,
+    shrink,
     to_gray,
+    working_scale,
 )
 from app.perception.types import Polarity
 
@@ -81,7 +83,6 @@ class OnnxSegmenter:
         if len(inputs) != 1 or len(outputs) != 1 or inputs[0].shape[1] != 3:
             raise ModelFileError(f"{path}: expected one 3-channel image input and one output")
         self._input = inputs[0].name
-        self.path = path
 
     def probability(self, rgb: np.ndarray) -> np.ndarray:
         """H x W x 3 uint8 (already at the network's scale) -> H x W float32 probability."""
@@ -107,15 +108,6 @@ def load_segmenter(cfg: SegmentationConfig) -> OnnxSegmenter:
         return _LOADED[key]
 
 
-def _resize(img: np.ndarray, scale: float) -> np.ndarray:
-    if abs(scale - 1.0) < 1e-3:
-        return img
-    h, w = img.shape[:2]
-    size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    interp = cv2.INTER_AREA if scale < 1.0 else cv2.INTER_LINEAR
-    return cv2.resize(img, size, interpolation=interp)
-
-
 def _polarity_and_contrast(gray: np.ndarray, mask: np.ndarray, width: float):
     """Cable pixels against the table within a few widths around them."""
     k = max(3, round(3.0 * width) | 1)
@@ -133,29 +125,22 @@ def segment_cables_learned(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMas
     h, w = gray.shape
     noise = estimate_noise(gray)
     net_scale = min(1.0, cfg.learned_long_side_px / max(h, w))
-    prob_net = segmenter.probability(_resize(rgb, net_scale))
+    prob_net = segmenter.probability(shrink(rgb, net_scale))
     mask_net = (prob_net > cfg.learned_threshold).astype(np.uint8)
     width = measure_width(mask_net) / net_scale
     if width <= 0.0:
         logger.info("the learned segmenter found no cable")
-        empty = np.zeros((h, w), np.uint8)
-        return CableMask(
-            empty, 1.0, 0.0, Polarity.LIGHT_ON_DARK, noise, 0.0, gray, prob_net, "learned"
-        )
+        return CableMask.nothing(gray, 1.0, noise, probability=prob_net, source="learned")
 
-    scale = min(1.0, cfg.working_cable_width_px / width)
-    scale = max(scale, 64.0 / min(h, w))
-    gray_work = _resize(gray, scale)
+    scale = working_scale(width, gray.shape, cfg)
+    gray_work = shrink(gray, scale)
     hw, ww = gray_work.shape
     prob_work = cv2.resize(prob_net, (ww, hw), interpolation=cv2.INTER_LINEAR)
     mask = (prob_work > cfg.learned_threshold).astype(np.uint8)
     mask = remove_small_components(mask, width * scale, cfg)
     measured = measure_width(mask) / scale
     if not mask.any():
-        empty = np.zeros((hw, ww), np.uint8)
-        return CableMask(
-            empty, scale, 0.0, Polarity.LIGHT_ON_DARK, noise, 0.0, gray_work, prob_net, "learned"
-        )
+        return CableMask.nothing(gray_work, scale, noise, probability=prob_net, source="learned")
     polarity, contrast = _polarity_and_contrast(gray_work, mask, width * scale)
     logger.debug(
         "learned segmentation: net scale %.3f, width %.1f px, working scale %.3f, %s",

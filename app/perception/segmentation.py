@@ -45,6 +45,20 @@ class CableMask:
     probability: np.ndarray | None = None
     source: str = "classical"  # which segmenter made the mask: classical or learned
 
+    @classmethod
+    def nothing(
+        cls,
+        gray_work: np.ndarray,
+        scale: float,
+        noise: float,
+        polarity: Polarity = Polarity.LIGHT_ON_DARK,
+        probability: np.ndarray | None = None,
+        source: str = "classical",
+    ) -> CableMask:
+        """The result for an image in which no cable was found: an empty mask, width 0."""
+        empty = np.zeros(gray_work.shape, np.uint8)
+        return cls(empty, scale, 0.0, polarity, noise, 0.0, gray_work, probability, source)
+
     @property
     def width_work(self) -> float:
         """Cable width in working pixels."""
@@ -195,11 +209,26 @@ def _segment_at(gray: np.ndarray, polarity: Polarity, noise: float, width: float
     return mask, contrast
 
 
-def _resize(gray: np.ndarray, scale: float) -> np.ndarray:
+def shrink(image: np.ndarray, scale: float, interpolation: int = cv2.INTER_AREA) -> np.ndarray:
+    """A grey or colour image shrunk by ``scale`` (<= 1; the image itself at about 1)."""
     if scale >= 0.999:
-        return gray
-    h, w = gray.shape
-    return cv2.resize(gray, (max(1, round(w * scale)), max(1, round(h * scale))), cv2.INTER_AREA)
+        return image
+    h, w = image.shape[:2]
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return cv2.resize(image, size, interpolation=interpolation)
+
+
+# The classical segmenter has always shrunk bilinearly: its former call passed INTER_AREA in
+# cv2.resize's third place, which is the output array, not the interpolation. Its thresholds
+# were tuned so; changing it to INTER_AREA is a change of behaviour to measure on its own.
+_CLASSICAL_SHRINK = cv2.INTER_LINEAR
+
+
+def working_scale(cable_width_px: float, shape: tuple[int, ...], cfg: SegmentationConfig):
+    """The scale at which cables are about ``working_cable_width_px`` wide: never above 1,
+    nor so small that the image's short side drops under 64 px."""
+    scale = min(1.0, cfg.working_cable_width_px / cable_width_px)
+    return max(scale, 64.0 / min(shape[:2]))
 
 
 def segment_cables(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
@@ -209,7 +238,7 @@ def segment_cables(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
     noise = estimate_noise(gray)
 
     probe_scale = min(1.0, cfg.probe_long_side_px / max(h, w))
-    probe = _resize(gray, probe_scale)
+    probe = shrink(gray, probe_scale, _CLASSICAL_SHRINK)
     probe_bg = table_background(probe)
     polarity = decide_polarity(probe, probe_bg, estimate_noise(probe))
     width = 0.0
@@ -224,12 +253,10 @@ def segment_cables(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
                 break
     if polarity is None or width <= 0.0:
         logger.info("no cable-like structure above the noise (%.1f grey levels)", noise)
-        empty = np.zeros((h, w), np.uint8)
-        return CableMask(empty, 1.0, 0.0, polarity or Polarity.LIGHT_ON_DARK, noise, 0.0, gray)
+        return CableMask.nothing(gray, 1.0, noise, polarity or Polarity.LIGHT_ON_DARK)
 
-    scale = min(1.0, cfg.working_cable_width_px / width)
-    scale = max(scale, 64.0 / min(h, w))
-    gray_work = _resize(gray, scale)
+    scale = working_scale(width, gray.shape, cfg)
+    gray_work = shrink(gray, scale, _CLASSICAL_SHRINK)
     noise_work = estimate_noise(gray_work)
     mask, contrast = _segment_at(gray_work, polarity, noise_work, width * scale, cfg)
     measured = measure_width(mask) / scale

@@ -10,6 +10,7 @@ import pytest
 
 from app.config import SegmentationConfig
 from app.errors import ConfigError
+from app.evaluation.perception_bench import mask_iou
 from app.perception.learned_segmentation import (
     DEFAULT_MODEL_FILE,
     ModelFileError,
@@ -27,15 +28,6 @@ SEEDS = (70_001, 70_002, 70_003, 70_004)
 
 def _seg_cfg(cfg, **kw) -> SegmentationConfig:
     return dataclasses.replace(cfg.segmentation, **kw)
-
-
-def _iou(mask: np.ndarray, truth: np.ndarray) -> float:
-    import cv2
-
-    h, w = truth.shape
-    m = cv2.resize(mask, (w, h), interpolation=cv2.INTER_NEAREST) > 0
-    t = truth > 0
-    return float((m & t).sum() / max((m | t).sum(), 1))
 
 
 def test_the_committed_model_gives_a_probability_per_pixel():
@@ -58,7 +50,7 @@ def test_the_learned_mask_finds_the_cables_and_their_polarity(cfg, polarity):
     # than the drawn centreline width (so does the classical mask).
     drawn = scene.ground_truth["cable_width_px"]
     assert drawn <= seg.cable_width_px <= 1.45 * drawn
-    assert _iou(seg.mask, cable_mask(scene.ground_truth)) > 0.6
+    assert mask_iou(seg.mask, cable_mask(scene.ground_truth)) > 0.6
 
 
 def test_on_cluttered_tables_the_learned_mask_beats_the_classical_one(cfg):
@@ -68,7 +60,7 @@ def test_on_cluttered_tables_the_learned_mask_beats_the_classical_one(cfg):
         truth = cable_mask(scene.ground_truth)
         for name in ious:
             seg = segment(scene.image, _seg_cfg(cfg, segmenter=name))
-            ious[name].append(_iou(seg.mask, truth))
+            ious[name].append(mask_iou(seg.mask, truth))
     learned, classical = np.mean(ious["learned"]), np.mean(ious["classical"])
     assert learned >= classical + MARGIN, ious
 
@@ -119,7 +111,7 @@ def test_the_pipeline_traces_a_cluttered_scene_better_with_the_default_segmenter
     gt = SceneGroundTruth.from_dict(scene.ground_truth)
     pct = {}
     for name in ("classical", cfg.segmentation.segmenter):
-        run_cfg = dataclasses.replace(cfg, segmentation=_seg_cfg(cfg, segmenter=name))
+        run_cfg = cfg.with_segmentation(segmenter=name)
         result = perceive(scene.image, run_cfg)
         pct[name] = score_scene(gt, [c.path for c in result.cables]).percent_correct
     assert pct[cfg.segmentation.segmenter] >= pct["classical"], pct
