@@ -218,7 +218,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         backdrop=args.backdrop,
         segmenters=args.segmenters,
         threads=args.threads,
-        polarity=args.polarity,
+        polarity=args.polarity or "light_on_dark",
         given_starts=args.true_starts,
         grey=args.grey,
     )
@@ -273,6 +273,28 @@ def _segmenters(text: str) -> list[str]:
     if bad or not names:
         raise argparse.ArgumentTypeError(f"segmenters are {', '.join(SEGMENTERS)}; got {text!r}")
     return names
+
+
+def _add_synthetic_look(p: argparse.ArgumentParser) -> None:
+    """The synthetic renderer's options, shared by the scene and benchmark commands."""
+    p.add_argument(
+        "--style",
+        choices=("smooth", "wild"),
+        default="smooth",
+        help="synthetic only: smooth cables, or wild ones (tight hairpins and teardrops)",
+    )
+    p.add_argument(
+        "--polarity",
+        choices=("light_on_dark", "dark_on_light"),
+        help="synthetic only: light cables on a dark table (the default) or dark on light",
+    )
+    p.add_argument(
+        "--backdrop",
+        choices=BACKDROPS,
+        default="plain",
+        help="synthetic only: a plain table, or a cluttered one (wood, prints, paper, stickers, "
+        "thin lines, shadows)",
+    )
 
 
 def _tiers(text: str) -> list[int]:
@@ -350,19 +372,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
-    p.add_argument("--polarity", choices=("light_on_dark", "dark_on_light"), help="synthetic only")
-    p.add_argument(
-        "--backdrop",
-        choices=BACKDROPS,
-        default="plain",
-        help="synthetic only: a plain or a cluttered table",
-    )
-    p.add_argument(
-        "--style",
-        choices=("smooth", "wild"),
-        default="smooth",
-        help="synthetic only: smooth cables, or wild ones (tight hairpins and teardrops)",
-    )
+    _add_synthetic_look(p)
     p.add_argument("--format", choices=("png", "jpg"), default="png")
     p.add_argument("--out", help="output folder (default: runs/scenes)")
     p.set_defaults(func=cmd_scene)
@@ -375,12 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
-    p.add_argument(
-        "--style",
-        choices=("smooth", "wild"),
-        default="smooth",
-        help="generated cables: smooth, or wild (tight hairpins and teardrops)",
-    )
+    _add_synthetic_look(p)
     p.add_argument(
         "--renderer",
         choices=("synthetic", "sim"),
@@ -394,22 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulated cell only: objects on the cables, or a textured table",
     )
     p.add_argument(
-        "--backdrop",
-        choices=BACKDROPS,
-        default="plain",
-        help="synthetic only: a plain table, or a cluttered one (wood, prints, paper, stickers, "
-        "thin lines, shadows)",
-    )
-    p.add_argument(
         "--segmenters",
         type=_segmenters,
         help="comma-separated segmenters to compare on the same scenes (default: the config's)",
-    )
-    p.add_argument(
-        "--polarity",
-        choices=("light_on_dark", "dark_on_light"),
-        default="light_on_dark",
-        help="synthetic only: light cables on a dark table (default) or dark on light",
     )
     p.add_argument(
         "--true-starts",
