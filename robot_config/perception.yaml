@@ -41,7 +41,7 @@ hubs:
   # hub's long side over its short side [1..20]
   max_aspect_ratio: 4.0
   # hub area over its bounding-box area [0.3..1]
-  min_rectangularity: 0.8
+  min_rectangularity: 0.88
   # hub must be darker than the table by this many noise levels [0.5..50]
   min_darkness_noise_ratio: 3.0
   # a connector is cable within this distance of the hub's border [0.1..5]

@@ -12,12 +12,15 @@ Three sources, in the order the pipeline tries them:
     exits of all plugs of a hub are assigned at once, one cable per plug, by least total turn
     from the hub's outward direction.
 * :func:`free_cable_ends`: without hubs, the tips of the cable mask's skeleton (ignoring the
-  short spurs a skeleton grows at crossings) are where cables end.
+  short spurs a skeleton grows at crossings) are where cables end. With hubs,
+  :func:`with_ends_off_the_hubs` adds the ends far from every hub that stop against something
+  dark: the cables of a hub the hub stage missed.
 * :func:`connectors_from_points`: the user's own start points (``--starts``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from collections.abc import Sequence
@@ -28,10 +31,15 @@ from scipy.optimize import linear_sum_assignment
 from skimage.morphology import skeletonize
 
 from app.config import HubConfig
+from app.perception.objects import SceneObject
 from app.perception.segmentation import CableMask
 from app.perception.types import Connector, Hub
 
 logger = logging.getLogger(__name__)
+
+# A cable end at most this far outside a foreground object's outline (in cable widths), or just
+# inside it, runs under the object.
+_OBJECT_EDGE_WIDTHS = 2.0
 
 _NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
@@ -395,6 +403,91 @@ def free_cable_ends(seg: CableMask, cfg: HubConfig) -> list[Connector]:
         )
         for i, (tip, heading) in enumerate(ends)
     ]
+
+
+def with_ends_off_the_hubs(
+    seg: CableMask,
+    hubs: Sequence[Hub],
+    objects: Sequence[SceneObject],
+    on_hubs: Sequence[Connector],
+    cfg: HubConfig,
+) -> list[Connector]:
+    """The connectors on the hubs, and the free cable ends away from them.
+
+    A cable ending far from every hub found is plugged into one the hub stage missed (a black
+    hub on a dark, busy table): without its end, that cable would be traced one way only. Ends
+    within a plug's reach of a hub, or a connector's spacing of one found, are the hubs'; an
+    end at a foreground object's edge is a cable running under the object; and an end must
+    stop against something dark (:func:`_ends_at_something_dark`): a loose cable's end or a
+    gap in the mask has bare table beyond it."""
+    if seg.is_empty:
+        return list(on_hubs)
+    w = seg.width_work
+    labels = hub_label_image(seg, hubs)
+    dist_to_hub = (
+        cv2.distanceTransform((labels == 0).astype(np.uint8), cv2.DIST_L2, 3) if hubs else None
+    )
+    taken = [seg.to_work(np.array(c.xy)) for c in on_hubs]
+    smooth = cv2.GaussianBlur(seg.gray_work, (0, 0), max(0.5, 0.5 * w))
+    extra = []
+    for end in free_cable_ends(seg, cfg):
+        xy = seg.to_work(np.array(end.xy))
+        x, y = (int(round(v)) for v in np.clip(xy, 0, np.array(labels.shape[::-1]) - 1))
+        if dist_to_hub is not None and dist_to_hub[y, x] <= cfg.plug_gap_widths * w:
+            continue
+        if any(np.linalg.norm(xy - t) < cfg.min_connector_spacing_widths * w for t in taken):
+            continue
+        reach = _OBJECT_EDGE_WIDTHS * seg.cable_width_px
+        if any(
+            -reach
+            <= cv2.pointPolygonTest(o.polygon.astype(np.float32), end.xy, True)
+            <= 0.5 * seg.cable_width_px
+            for o in objects
+        ):
+            continue
+        if not _ends_at_something_dark(seg, smooth, xy, end.heading_rad, cfg):
+            continue  # a loose end, or a gap in the mask: nothing it could be plugged into
+        extra.append(end)
+    if extra:
+        logger.info("%d cable end(s) away from every hub: traced from as well", len(extra))
+    return list(on_hubs) + [
+        dataclasses.replace(end, id=len(on_hubs) + i) for i, end in enumerate(extra)
+    ]
+
+
+def _ends_at_something_dark(
+    seg: CableMask, smooth: np.ndarray, tip: np.ndarray, heading: float | None, cfg: HubConfig
+) -> bool:
+    """Does the cable end against something darker than (nearly) all the table beside its
+    last widths, as a hub is, within a plug's length beyond its tip?"""
+    if heading is None:
+        return False
+    w = seg.width_work
+    h, wd = smooth.shape
+    into = np.array([math.cos(heading), math.sin(heading)])  # from the tip into the cable
+    side = np.array([-into[1], into[0]])
+
+    def sample(points: np.ndarray) -> np.ndarray:
+        xs = np.round(points[:, 0]).astype(int)
+        ys = np.round(points[:, 1]).astype(int)
+        ok = (xs >= 0) & (ys >= 0) & (xs < wd) & (ys < h)
+        ok[ok] &= seg.mask[ys[ok], xs[ok]] == 0
+        return smooth[ys[ok], xs[ok]]
+
+    beyond = np.arange(0.5, cfg.plug_gap_widths + 1.0, 0.5) * w
+    ahead = sample(tip[None, :] - beyond[:, None] * into[None, :])
+    # Beside the cable from a plug's length back (nearer, the hub itself can be beside it).
+    back = np.arange(1.5, 5.0, 0.5) * w
+    lateral = np.concatenate(
+        [
+            sample(tip[None, :] + back[:, None] * into[None, :] + off * w * side[None, :])
+            for off in (-2.5, -1.5, 1.5, 2.5)
+        ]
+    )
+    if len(ahead) == 0 or len(lateral) < 4:
+        return False
+    table = float(np.percentile(lateral, 10))
+    return float(ahead.min()) < table - cfg.min_darkness_noise_ratio * seg.noise
 
 
 def _walk_branch(skel, count, x: int, y: int, steps: int) -> np.ndarray | None:

@@ -23,6 +23,7 @@ from app.perception.connectors import (
     connectors_on_hubs,
     free_cable_ends,
     hub_label_image,
+    with_ends_off_the_hubs,
 )
 from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
@@ -97,13 +98,21 @@ def perceive(
     t1 = time.perf_counter()
     timing["segmentation"] = t1 - t0
 
-    hubs: list[Hub] = []
+    # Foreground objects, from the image whether or not cables or starts were found (the hubs,
+    # looked for even with given starts, must not become objects). They come before the
+    # connectors: a cable stopping at an object's edge runs under it, it does not end there.
+    hubs = detect_hubs(seg, cfg.hubs)
+    t_hubs = time.perf_counter()
+    objects = detect_objects(rgb, seg, hubs, cfg.objects)
+    t_objects = time.perf_counter()
     if starts:
+        hubs = []
         connectors = connectors_from_points(starts)
     else:
-        hubs = detect_hubs(seg, cfg.hubs)
         connectors = connectors_on_hubs(seg, hubs, cfg.hubs)
-        if not connectors and not seg.is_empty:
+        if connectors:
+            connectors = with_ends_off_the_hubs(seg, hubs, objects, connectors, cfg.hubs)
+        elif not seg.is_empty:
             msg = (
                 "no hub found in the image: tracing from the free cable ends instead"
                 if not hubs
@@ -113,7 +122,7 @@ def perceive(
             logger.warning(msg)
             connectors = free_cable_ends(seg, cfg.hubs)
     t2 = time.perf_counter()
-    timing["connectors"] = t2 - t1
+    timing["connectors"] = (t2 - t1) - (t_objects - t_hubs)
 
     traces: list[Trace] = []
     if connectors and not seg.is_empty:
@@ -152,17 +161,13 @@ def perceive(
             logger.info(warnings[-1])
     t6 = time.perf_counter()
 
-    # Foreground objects, from the image whether or not cables or starts were found. With
-    # given starts no hubs were looked for: they are found here, so as not to become objects.
-    object_hubs = hubs if not starts else detect_hubs(seg, cfg.hubs)
-    objects = detect_objects(rgb, seg, object_hubs, cfg.objects)
     objects = mark_occlusions(objects, traces, seg, cfg.objects)
     t7 = time.perf_counter()
     timing["pairing"] = t4 - t3
     timing["divergence"] = t5 - t4
     timing["plans"] = t6 - t5
     timing["analysis"] = t6 - t3
-    timing["objects"] = t7 - t6
+    timing["objects"] = (t_objects - t_hubs) + (t7 - t6)
     timing["total"] = t7 - t0
     if len(connectors) % 2 == 1 and not starts:
         warnings.append(f"odd number of connectors ({len(connectors)}): one cannot be paired")

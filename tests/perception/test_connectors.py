@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from app.evaluation.ground_truth import SceneGroundTruth
@@ -10,7 +11,7 @@ from app.perception.connectors import free_cable_ends
 from app.perception.hubs import detect_hubs
 from app.perception.pipeline import perceive
 from app.perception.segmentation import segment_cables
-from app.scenes.synthetic import render_paths, render_scene, tier_spec
+from app.scenes.synthetic import cable_mask, render_paths, render_scene, tier_spec
 from tests.perception.conftest import hubs_for, spec, wave
 
 
@@ -88,6 +89,7 @@ def test_odd_number_of_connectors_is_reported_and_marked(cfg):
     ]
     scene = render_paths(paths, spec(w, h, 6.0), seed=3, hubs=hubs)
     result = perceive(scene.image, cfg)
+    # Its loose end, on bare table with nothing dark beyond it, is no connector.
     assert len(result.connectors) == 5
     assert any("odd number" in warning for warning in result.warnings)
     unpaired = [c.id for c in result.connectors if c.id not in result.paired_connectors]
@@ -121,3 +123,63 @@ def test_a_blotchy_table_has_no_hubs_of_its_own(cfg):
             assert len(hubs) == len(true), (seed, polarity, [h.box for h in hubs])
             for hub, box in zip(hubs, sorted(true), strict=True):
                 assert np.abs(np.subtract(hub.box, box)).max() <= 8, (seed, polarity)
+
+
+def _two_cables_between_hubs(w: int, h: int, u: float, seed: int, **look):
+    """Two wavy cables from the left hub to the right one."""
+    hubs = hubs_for(w, h, u)
+    left_edge, right_edge = hubs[0][2], hubs[1][0]
+    paths = [
+        wave(left_edge, right_edge, h / 2 - 4 * u, 70, 1.0),
+        wave(left_edge, right_edge, h / 2 + 4 * u, 80, 1.5, 1.0),
+    ]
+    return render_paths(paths, spec(w, h, u, **look), seed=seed, hubs=hubs)
+
+
+def _table_pixels(scene) -> np.ndarray:
+    """Where the table shows: neither hub nor cable nor plug (nor a cable width beside them)."""
+    gt = scene.ground_truth
+    k = int(3 * gt["cable_width_px"]) | 1
+    covered = cv2.dilate(cable_mask(gt), np.ones((k, k), np.uint8))
+    for x0, y0, x1, y1 in gt["hubs"]:
+        covered[int(y0) - 1 : int(y1) + 2, int(x0) - 1 : int(x1) + 2] = 1
+    return covered == 0
+
+
+def test_a_black_hub_among_dark_wood_grain_is_found(cfg):
+    """Grain darker than the table by up to two thirds of the hub's own contrast, in stripes
+    that touch the hubs: at the table's spread the hub merges with them; found above it."""
+    w, h, u = 960, 540, 6.0
+    for seed in range(3):
+        scene = _two_cables_between_hubs(w, h, u, seed, table_level=70, cable_level=225)
+        image = scene.image.astype(np.float32)
+        x = np.arange(w, dtype=np.float32)[None, :]
+        y = np.arange(h, dtype=np.float32)[:, None]
+        grain = 0.5 + 0.5 * np.sin(2 * np.pi * (x + 12 * np.sin(y / 40.0)) / (3.5 * u))
+        hub_contrast = 70.0 - float(np.median(scene.image[270, int(0.02 * w) + 10]))
+        dark = (2 / 3) * hub_contrast * grain
+        table = _table_pixels(scene)
+        image[table] -= dark[table][:, None]
+        rgb = np.clip(image, 0, 255).astype(np.uint8)
+        hubs = detect_hubs(segment_cables(rgb, cfg.segmentation), cfg.hubs)
+        true = sorted(scene.ground_truth["hubs"])
+        assert len(hubs) == len(true), (seed, [hb.box for hb in hubs])
+        for hub, box in zip(hubs, true, strict=True):
+            assert np.allclose(hub.box, box, atol=2 * u), (seed, hub.box, box)
+
+
+def test_the_cables_of_a_hub_that_is_not_found_are_traced_from_their_ends(cfg):
+    """A round dark hub is no rectangle: the hub stage misses it. Its cables end against it,
+    so their ends become connectors, and both cables are traced and paired."""
+    w, h, u = 960, 540, 6.0
+    scene = _two_cables_between_hubs(w, h, u, seed=2)
+    x0, y0, x1, y1 = scene.ground_truth["hubs"][1]
+    rgb = scene.image.copy()
+    centre = (round((x0 + x1) / 2 + 2 * u), round((y0 + y1) / 2))
+    shade = tuple(int(v) for v in scene.image[round((y0 + y1) / 2), round((x0 + x1) / 2)])
+    cv2.circle(rgb, centre, round(0.5 * (y1 - y0) + 2 * u), shade, -1, cv2.LINE_AA)
+    result = perceive(rgb, cfg)
+    assert len(result.hubs) == 1
+    assert len(result.connectors) == 4
+    assert sum(c.hub is None for c in result.connectors) == 2
+    assert len([cab for cab in result.cables if cab.resolved]) == 2
