@@ -13,8 +13,9 @@ Three sources, in the order the pipeline tries them:
     from the hub's outward direction.
 * :func:`free_cable_ends`: without hubs, the tips of the cable mask's skeleton (ignoring the
   short spurs a skeleton grows at crossings) are where cables end. With hubs,
-  :func:`with_ends_off_the_hubs` adds the ends far from every hub that stop against something
-  dark: the cables of a hub the hub stage missed.
+  :func:`with_unclaimed_cable_ends` adds the ends that stop against something dark and that no
+  connector found on a hub accounts for: cables of a hub the hub stage missed, or plugged in
+  with a longer gap than the hub's own rules allow.
 * :func:`connectors_from_points`: the user's own start points (``--starts``).
 """
 
@@ -405,21 +406,22 @@ def free_cable_ends(seg: CableMask, cfg: HubConfig) -> list[Connector]:
     ]
 
 
-def with_ends_off_the_hubs(
+def with_unclaimed_cable_ends(
     seg: CableMask,
     hubs: Sequence[Hub],
     objects: Sequence[SceneObject],
     on_hubs: Sequence[Connector],
     cfg: HubConfig,
 ) -> list[Connector]:
-    """The connectors on the hubs, and the free cable ends away from them.
+    """The connectors on the hubs, and the free cable ends that they do not account for.
 
-    A cable ending far from every hub found is plugged into one the hub stage missed (a black
-    hub on a dark, busy table): without its end, that cable would be traced one way only. Ends
-    within a plug's reach of a hub, or a connector's spacing of one found, are the hubs'; an
-    end at a foreground object's edge is a cable running under the object; and an end must
-    stop against something dark (:func:`_ends_at_something_dark`): a loose cable's end or a
-    gap in the mask has bare table beyond it."""
+    Without its end, a cable would be traced one way only. A cable ending far from every hub
+    found is plugged into one the hub stage missed (a black hub on a dark, busy table); one
+    ending within a plug's length of a hub, but not within a plug's length of a connector
+    found there, is plugged into that hub. An end at a foreground object's edge is a cable
+    running under the object, and an end must stop against something dark
+    (:func:`_ends_at_something_dark`): a loose cable's end, or a gap in the mask, has bare
+    table beyond it."""
     if seg.is_empty:
         return list(on_hubs)
     w = seg.width_work
@@ -427,14 +429,21 @@ def with_ends_off_the_hubs(
     dist_to_hub = (
         cv2.distanceTransform((labels == 0).astype(np.uint8), cv2.DIST_L2, 3) if hubs else None
     )
-    taken = [seg.to_work(np.array(c.xy)) for c in on_hubs]
+    taken = [seg.to_work(np.array(c.xy)) for c in on_hubs] + [
+        seg.to_work(np.array(c.exit_xy)) for c in on_hubs if c.exit_xy is not None
+    ]
     smooth = cv2.GaussianBlur(seg.gray_work, (0, 0), max(0.5, 0.5 * w))
     extra = []
     for end in free_cable_ends(seg, cfg):
         xy = seg.to_work(np.array(end.xy))
         x, y = (int(round(v)) for v in np.clip(xy, 0, np.array(labels.shape[::-1]) - 1))
         if dist_to_hub is not None and dist_to_hub[y, x] <= cfg.plug_gap_widths * w:
-            continue
+            # The end of a plugged-in cable that the hub's own rules did not take (a grey
+            # plug on a light table can leave a longer gap than they allow); the tip of a
+            # plug whose connector was found lies within a plug's length of it.
+            if any(np.linalg.norm(xy - t) <= cfg.plug_gap_widths * w for t in taken):
+                continue
+            end = dataclasses.replace(end, hub=_nearest_hub(seg, hubs, xy))
         if any(np.linalg.norm(xy - t) < cfg.min_connector_spacing_widths * w for t in taken):
             continue
         reach = _OBJECT_EDGE_WIDTHS * seg.cable_width_px
@@ -449,7 +458,7 @@ def with_ends_off_the_hubs(
             continue  # a loose end, or a gap in the mask: nothing it could be plugged into
         extra.append(end)
     if extra:
-        logger.info("%d cable end(s) away from every hub: traced from as well", len(extra))
+        logger.info("%d cable end(s) no hub connector accounts for: traced from too", len(extra))
     return list(on_hubs) + [
         dataclasses.replace(end, id=len(on_hubs) + i) for i, end in enumerate(extra)
     ]

@@ -23,7 +23,7 @@ from app.perception.connectors import (
     connectors_on_hubs,
     free_cable_ends,
     hub_label_image,
-    with_ends_off_the_hubs,
+    with_unclaimed_cable_ends,
 )
 from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
@@ -111,7 +111,7 @@ def perceive(
     else:
         connectors = connectors_on_hubs(seg, hubs, cfg.hubs)
         if connectors:
-            connectors = with_ends_off_the_hubs(seg, hubs, objects, connectors, cfg.hubs)
+            connectors = with_unclaimed_cable_ends(seg, hubs, objects, connectors, cfg.hubs)
         elif not seg.is_empty:
             msg = (
                 "no hub found in the image: tracing from the free cable ends instead"

@@ -183,3 +183,26 @@ def test_the_cables_of_a_hub_that_is_not_found_are_traced_from_their_ends(cfg):
     assert len(result.connectors) == 4
     assert sum(c.hub is None for c in result.connectors) == 2
     assert len([cab for cab in result.cables if cab.resolved]) == 2
+
+
+def test_a_cable_stopping_a_plug_and_more_short_of_its_hub_is_still_plugged_in(cfg):
+    """The top cable's plug and last widths at the right hub do not show (a grey plug on a
+    light table is in no mask): it stops 4 widths short of the hub, farther than the hub's own
+    rule for a short gap allows. Its end, pointing at the hub, is that hub's connector."""
+    w, h, u = 960, 540, 6.0
+    scene = _two_cables_between_hubs(w, h, u, seed=1)
+    x0 = scene.ground_truth["hubs"][1][0]
+    top = np.array(min((c["path"] for c in scene.ground_truth["cables"]), key=lambda p: p[-1][1]))
+    end_y = top[-1][1]
+    rgb = scene.image.copy()
+    rows = slice(round(end_y - 2.5 * u), round(end_y + 2.5 * u))
+    cols = slice(round(x0 - 4 * u), round(x0) - 1)
+    table = np.median(scene.image[rows, round(x0 - 12 * u) : round(x0 - 8 * u)], axis=(0, 1))
+    noise = np.random.default_rng(0).normal(0.0, 2.0, rgb[rows, cols].shape[:2])[..., None]
+    rgb[rows, cols] = np.clip(table + noise, 0, 255).astype(np.uint8)
+    result = perceive(rgb, cfg)
+    assert len(result.hubs) == 2
+    assert len(result.connectors) == 4
+    near_gap = [c for c in result.connectors if abs(c.xy[1] - end_y) < 3 * u and c.xy[0] > w / 2]
+    assert len(near_gap) == 1 and near_gap[0].hub == 1, result.connectors
+    assert len([cab for cab in result.cables if cab.resolved]) == 2
