@@ -41,8 +41,8 @@ _RING_DARKNESS_SHARE = 0.3
 # of that ring is table, not cable.
 _MIN_RING_TABLE_SHARE = 0.5
 
-# A hub is a flat dark box: at least this share of it is within this share of its contrast
-# with the table of the brightness of its darkest tenth.
+# A hub is a flat dark box: at least _MIN_PLATEAU_SHARE of its pixels are no brighter than its
+# darkest tenth by more than _PLATEAU_TOLERANCE of its contrast with the table.
 _PLATEAU_TOLERANCE = 0.2
 _MIN_PLATEAU_SHARE = 0.6
 
