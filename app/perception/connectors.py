@@ -32,6 +32,7 @@ from scipy.optimize import linear_sum_assignment
 from skimage.morphology import skeletonize
 
 from app.config import HubConfig
+from app.perception.hubs import smoothed_gray
 from app.perception.objects import SceneObject
 from app.perception.segmentation import CableMask
 from app.perception.types import Connector, Hub
@@ -432,7 +433,8 @@ def with_unclaimed_cable_ends(
     taken = [seg.to_work(np.array(c.xy)) for c in on_hubs] + [
         seg.to_work(np.array(c.exit_xy)) for c in on_hubs if c.exit_xy is not None
     ]
-    smooth = cv2.GaussianBlur(seg.gray_work, (0, 0), max(0.5, 0.5 * w))
+    smooth = smoothed_gray(seg)
+    reach = _OBJECT_EDGE_WIDTHS * seg.cable_width_px
     extra = []
     for end in free_cable_ends(seg, cfg):
         xy = seg.to_work(np.array(end.xy))
@@ -446,7 +448,6 @@ def with_unclaimed_cable_ends(
             end = dataclasses.replace(end, hub=_nearest_hub(seg, hubs, xy))
         if any(np.linalg.norm(xy - t) < cfg.min_connector_spacing_widths * w for t in taken):
             continue
-        reach = _OBJECT_EDGE_WIDTHS * seg.cable_width_px
         if any(
             -reach
             <= cv2.pointPolygonTest(o.polygon.astype(np.float32), end.xy, True)

@@ -187,12 +187,17 @@ def _hub_shaped(
     return found
 
 
+def smoothed_gray(seg: CableMask) -> np.ndarray:
+    """The working grey image smoothed over half a cable width: how hub darkness is read."""
+    return cv2.GaussianBlur(seg.gray_work, (0, 0), max(0.5, 0.5 * seg.width_work))
+
+
 def detect_hubs(seg: CableMask, cfg: HubConfig) -> list[Hub]:
     """Find the hubs in a segmented image; an empty list when there are none."""
     if seg.is_empty:
         return []
     w = seg.width_work
-    smooth = cv2.GaussianBlur(seg.gray_work, (0, 0), max(0.5, 0.5 * w))
+    smooth = smoothed_gray(seg)
     noise = seg.noise / max(1.0, 2.0 * np.sqrt(np.pi) * 0.5 * w)
     # The table's brightness over windows several hubs wide, so that a hub cannot pull it down.
     darkness = table_background(seg.gray_work, window_fraction=0.25) - smooth
@@ -208,23 +213,29 @@ def detect_hubs(seg: CableMask, cfg: HubConfig) -> list[Hub]:
     # The table's own spread sets no first threshold: on a busy table a hub can sit among dark
     # patches that it allows, and merge with them into one shapeless region. The threshold
     # climbs instead: a hub, uniformly dark with a sharp edge, separates from the lighter
-    # clutter around it at some level and keeps its shape there. Of the levels where it does,
-    # the one where it is most rectangular gives its box.
-    candidates = []
+    # clutter around it at some level and keeps its shape there.
+    candidates = []  # in order of threshold
     for level_thr in _thresholds(floor, float(off_cable.max())):
         dark = cv2.morphologyEx((off_cable > level_thr).astype(np.uint8), cv2.MORPH_OPEN, opening)
         candidates += _hub_shaped(dark, smooth, darkness, seg.mask, spread, cfg, w)
-    hubs: list[Hub] = []
-    left = list(candidates)  # in order of threshold
-    while left:
-        best = max(left, key=lambda c: c[2])
-        same = [c for c in left if _overlap(c[0], best[0])]  # one hub at several thresholds
-        left = [c for c in left if not any(c is t for t in same)]
-        # The fullest outline (the lowest threshold) nearly as rectangular as the best one.
-        box, level, _ = next(c for c in same if c[2] >= best[2] - _RECTANGULARITY_SLACK)
-        hubs.append(Hub(id=len(hubs), corners=seg.to_image(box), darkness=level))
+    found = []
+    while candidates:
+        best = max(candidates, key=lambda c: c[2])
+        same = [_overlap(c[0], best[0]) for c in candidates]  # one hub at several thresholds
+        # Its box: the fullest outline (the lowest threshold) nearly as rectangular as the best.
+        found.append(
+            next(
+                c
+                for c, s in zip(candidates, same, strict=True)
+                if s and c[2] >= best[2] - _RECTANGULARITY_SLACK
+            )
+        )
+        candidates = [c for c, s in zip(candidates, same, strict=True) if not s]
     # Stable order: left to right, then top to bottom.
-    hubs.sort(key=lambda hb: (float(hb.corners[:, 0].mean()), float(hb.corners[:, 1].mean())))
-    hubs = [Hub(id=i, corners=hb.corners, darkness=hb.darkness) for i, hb in enumerate(hubs)]
+    found.sort(key=lambda c: (float(c[0][:, 0].mean()), float(c[0][:, 1].mean())))
+    hubs = [
+        Hub(id=i, corners=seg.to_image(box), darkness=level)
+        for i, (box, level, _) in enumerate(found)
+    ]
     logger.debug("hubs: %d found", len(hubs))
     return hubs
