@@ -43,7 +43,7 @@ cable:
   length_m: 1.8
   diameter_m: 0.004
   # capsule links, about this long (each cable's links are made equal) [0.002..0.05]
-  link_length_m: 0.012
+  link_length_m: 0.02
   mass_per_m_kg: 0.05
   lateral_friction: 0.8
   # rolling and spinning friction keep round links from rolling away [0..0.1]
@@ -54,8 +54,6 @@ cable:
   # bending stiffness: a soft point-to-point constraint from each link's centre to the centre
   # of the link two further on, holding the laid-out bend up to this force (0 = limp) [0..10]
   bend_max_force_n: 0.005
-  # error reduction of those constraints: how fast a bend is pulled back [0..1]
-  bend_erp: 0.05
   # vertical gap left under each link when laid, and between crossing cables [0..0.005]
   lay_gap_m: 0.0002
   # white cables
@@ -101,7 +99,7 @@ simulation:
   # the cone took about a quarter of the time of a tier-4 scene's steps)
   cone_friction: false
   # contact points are kept up to this far apart, and every body's box is padded by it in
-  # the broadphase (with pybullet's 0.02 m each 12 mm link's box overlaps many others)
+  # the broadphase (with pybullet's 0.02 m each cable link's box overlaps many others)
   # [0.0005..0.05]
   contact_breaking_threshold_m: 0.005
   gravity_m_s2: 9.81

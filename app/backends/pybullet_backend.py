@@ -69,6 +69,9 @@ log = logging.getLogger(__name__)
 #: light object that rests on cables, they still creep by more than 50 um per window.
 _STALL_MOVE_M = 2e-4
 _STALL_WINDOW_S = 0.06
+#: Closing speed the fingers' motors aim at while they hold an object (they stand still
+#: against it: the speed only makes the motors push with their whole force).
+_GRIP_CLOSING_SPEED_M_S = 0.5
 
 
 class PybulletBackend(RobotBackend):
@@ -97,6 +100,7 @@ class PybulletBackend(RobotBackend):
         finger_speed_m_s: float = 0.025,
         arm_gain: float = 0.3,
         finger_gain: float = 0.3,
+        grip_force_n: float = 15.0,
         render_seed: int = 0,
         textured: bool = False,
     ) -> None:
@@ -115,6 +119,7 @@ class PybulletBackend(RobotBackend):
         self.finger_speed_m_s = finger_speed_m_s
         self.arm_gain = arm_gain
         self.finger_gain = finger_gain
+        self.grip_force_n = grip_force_n
         self.textured = textured
         self._rng = np.random.default_rng(render_seed)
         self._body = world.robot
@@ -201,6 +206,21 @@ class PybulletBackend(RobotBackend):
                 positionGain=self.finger_gain,
                 velocityGain=1.0,
                 maxVelocity=self.finger_speed_m_s,
+                physicsClientId=self._client,
+            )
+
+    def _grip(self, arm: str) -> None:
+        """Hold what the closing fingers stopped on with ``grip_force_n`` per finger (the
+        gripper's force control): a velocity motor closing fast, capped at that force, so
+        that the solver pushes with the whole force (a position motor limited to the finger
+        speed gets only as much as its few iterations build up, a couple of newtons)."""
+        for j in self._finger_idx[arm]:
+            p.setJointMotorControl2(
+                self._body,
+                j,
+                p.VELOCITY_CONTROL,
+                targetVelocity=-_GRIP_CLOSING_SPEED_M_S,
+                force=self.grip_force_n,
                 physicsClientId=self._client,
             )
 
@@ -342,6 +362,8 @@ class PybulletBackend(RobotBackend):
                 np.abs(fingers - history[-1 - window]) < _STALL_MOVE_M
             ):
                 log.debug("%s gripper stopped at %s m (holding something)", arm, fingers)
+                if target < fingers.mean():
+                    self._grip(arm)
                 return MotionOutcome.success()
         return MotionOutcome(
             ExecutionStatus.EXECUTION_FAILURE,

@@ -90,7 +90,6 @@ class CableConfig:
     linear_damping: float = field(metadata=bounds(0.0, 1.0))
     angular_damping: float = field(metadata=bounds(0.0, 1.0))
     bend_max_force_n: float = field(metadata=bounds(0.0, 10.0))
-    bend_erp: float = field(metadata=bounds(0.0, 1.0))
     lay_gap_m: float = field(metadata=bounds(0.0, 0.005))
     colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
 

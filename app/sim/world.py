@@ -39,6 +39,15 @@ _END_LINKS_OFF_HUB = 2
 """How many links at each cable end do not collide with the hub they are held by."""
 
 
+_FINGER_GEAR_RATIO = -1.0
+"""pybullet's gear constraint keeps ``ratio * v_first + v_second`` at 0: -1 moves both
+fingers alike."""
+_FINGER_GEAR_FORCE_N = 100.0
+"""The most the coupling may push (five times a finger's motor)."""
+_FINGER_GEAR_ERP = 0.2
+"""Share of a difference between the fingers' positions corrected per step."""
+
+
 class WorldError(TraceError):
     """A world cannot be built as asked (a cable too short, a centreline off the table)."""
 
@@ -308,8 +317,37 @@ class SimWorld:
                 p.setJointMotorControl2(
                     body, j, p.POSITION_CONTROL, targetPosition=value, physicsClientId=c
                 )
+        self._couple_fingers(body, joints)
         self.robot = body
         return body
+
+    def _couple_fingers(self, body: int, joints: dict[str, tuple[int, float, float]]) -> None:
+        """Make each gripper's second finger mirror its first, as the URDF's ``<mimic>`` says
+        and pybullet ignores: a gear constraint between the two finger joints (without it an
+        object held between them slides sideways, both fingers with it)."""
+        c = self.client
+        for arm in ("r", "l"):
+            first, second = f"gripper_{arm}_joint", f"gripper_{arm}_joint_m"
+            if first not in joints or second not in joints:
+                raise WorldError(f"the robot has no finger joints {first} and {second}")
+            gear = p.createConstraint(
+                body,
+                joints[first][0],
+                body,
+                joints[second][0],
+                p.JOINT_GEAR,
+                [1.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+                [0.0, 0.0, 0.0],
+                physicsClientId=c,
+            )
+            p.changeConstraint(
+                gear,
+                gearRatio=_FINGER_GEAR_RATIO,
+                maxForce=_FINGER_GEAR_FORCE_N,
+                erp=_FINGER_GEAR_ERP,
+                physicsClientId=c,
+            )
 
     def add_hub(self, hub: Hub) -> int:
         """A black hub box fixed on the table, its long side along x; returns its body."""
@@ -405,9 +443,7 @@ class SimWorld:
                     [0, 0, 0],
                     physicsClientId=c,
                 )
-                p.changeConstraint(
-                    cid, maxForce=cab.bend_max_force_n, erp=cab.bend_erp, physicsClientId=c
-                )
+                p.changeConstraint(cid, maxForce=cab.bend_max_force_n, physicsClientId=c)
         for end in (0, -1):
             hub = self._nearest_hub(joints[end])
             pos, orn = p.getBasePositionAndOrientation(links[end], physicsClientId=c)

@@ -190,9 +190,9 @@ def _clearance(world: SimWorld, point: np.ndarray) -> float:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known defect: the opened fingers part the cables to ~35 mm from p*, but the cables "
-    "are dragged back as the fingers close after the turn (closing in the air instead is worse): "
-    "clearance 14.3 -> 16.1 mm, 18.3 needed",
+    reason="known defect: the opened fingers part the cables to ~30 mm from p*, but while the "
+    "wrist turns they hook cables and drag them round and across p*; how far depends on the "
+    "start (2 of 4 hand-made clusters spread): here clearance 13.0 -> 13.3 mm, 17.0 needed",
 )
 def test_a_cluster_dilation_spreads_the_cables_around_p_star(cluster: Cell) -> None:
     world, kin, cfg = cluster.world, cluster.kin, cluster.cfg
@@ -226,7 +226,8 @@ def test_pick_and_place_carries_a_box_to_the_drop_point(cluster: Cell, cell: Cel
     assert outcome.ok, outcome.message
     world.step(0.5)
     final, _ = world.object_pose(obj)
-    assert np.linalg.norm(final[:2] - drop) < 0.025, final
+    # held by the gripper's force, both fingers as one: it does not slip on the way
+    assert np.linalg.norm(final[:2] - drop) < 0.01, final
     assert np.linalg.norm(final[:2] - start[:2]) > 0.2
     assert final[2] == pytest.approx(cell.table.surface_z_m + height / 2, abs=0.003)  # lying flat
     _assert_cables_sound(world, ends)
