@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from app.backends.camera_projection import CameraTableProjection, straight_push_plan
 from app.backends.gated_backend import GatedBackend
@@ -20,7 +21,7 @@ from app.robot.robot_config import RobotConfig
 from app.sim.camera import Camera, load_camera_config
 from app.sim.cell_config import CellConfig, load_cell_config
 from app.sim.pybullet_quiet import p
-from app.sim.world import Hub, ObjectSpec, SimWorld
+from app.sim.world import Hub, ObjectSpec, SimWorld, smooth_centreline
 from skills.cluster_dilation import ClusterDilation
 from skills.divergence_push import DivergencePush
 from skills.pick_and_place import PickAndPlace
@@ -119,9 +120,15 @@ def parted(
     c.world.close()
 
 
+def _centrelines(world: SimWorld) -> list[np.ndarray]:
+    """Every cable's smooth centreline, a point every half millimetre (its links are 20 mm
+    long: their joints alone would put a cable up to 10 mm from where it lies)."""
+    return [smooth_centreline(pts, 0.0005) for pts in world.all_cable_points()]
+
+
 def _separation_at(world: SimWorld, point: np.ndarray, window_m: float = 0.015) -> float:
     """Centre distance between cables 0 and 1 near ``point`` (x, y)."""
-    a, b = (world.cable_points(i) for i in (0, 1))
+    a, b = _centrelines(world)[:2]
     a = a[np.hypot(*(a[:, :2] - point).T) < window_m]
     b = b[np.hypot(*(b[:, :2] - point).T) < window_m]
     return float(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2).min())
@@ -167,45 +174,99 @@ def test_a_divergence_push_parts_two_touching_cables(parted: Cell) -> None:
     _assert_cables_sound(world, ends)
 
 
+def _cluster(
+    cell: CellConfig,
+    camera: Camera,
+    kin: YumiKinematics,
+    cfg: RobotConfig,
+    spacing_m: float = 0.013,
+    bow_m: float = 0.03,
+) -> Cell:
+    """Four parallel cables ``spacing_m`` apart around (0.38, 0.05), the two nearest that far
+    from it, all bowed alike by ``bow_m`` (slack) between two hubs."""
+    px, py, hub_dy = 0.38, 0.05, 0.16
+    y = np.linspace(py - hub_dy + 0.025, py + hub_dy - 0.025, 100)
+    bow = bow_m * ((y - py) / (hub_dy - 0.025)) ** 2
+    offsets = (-2 * spacing_m, -spacing_m, spacing_m, 2 * spacing_m)
+    lines = [np.column_stack([px + dx + bow, y]) for dx in offsets]
+    hubs = [(px + 0.02, py - hub_dy), (px + 0.02, py + hub_dy)]
+    return _cell(cell, camera, kin, cfg, hubs, lines)
+
+
 @pytest.fixture
 def cluster(
     cell: CellConfig, camera: Camera, kin: YumiKinematics, cfg: RobotConfig
 ) -> Iterator[Cell]:
-    """Four parallel cables 13 mm apart around p* = (0.38, 0.05), the two nearest 13 mm from
-    it, all bowed alike (slack) between two hubs."""
-    px, py, hub_dy = 0.38, 0.05, 0.16
-    y = np.linspace(py - hub_dy + 0.025, py + hub_dy - 0.025, 100)
-    bow = 0.03 * ((y - py) / (hub_dy - 0.025)) ** 2
-    lines = [np.column_stack([px + dx + bow, y]) for dx in (-0.026, -0.013, 0.013, 0.026)]
-    hubs = [(px + 0.02, py - hub_dy), (px + 0.02, py + hub_dy)]
-    c = _cell(cell, camera, kin, cfg, hubs, lines)
+    """Four parallel cables 13 mm apart around p* = (0.38, 0.05) (see :func:`_cluster`)."""
+    c = _cluster(cell, camera, kin, cfg)
     yield c
     c.world.close()
 
 
 def _clearance(world: SimWorld, point: np.ndarray) -> float:
     """Distance from ``point`` (x, y) to the nearest cable centreline point."""
-    return min(float(np.hypot(*(pts[:, :2] - point).T).min()) for pts in world.all_cable_points())
+    return min(float(np.hypot(*(c[:, :2] - point).T).min()) for c in _centrelines(world))
+
+
+def _free_area_m2(world: SimWorld, point: np.ndarray, radius_m: float) -> float:
+    """Area of the disc of ``radius_m`` around ``point`` farther than a cable width from
+    every cable's centreline (on a 1 mm grid)."""
+    step = 0.001
+    grid = np.mgrid[-radius_m:radius_m:step, -radius_m:radius_m:step].reshape(2, -1).T
+    grid = grid[np.hypot(*grid.T) <= radius_m] + point
+    lines = cKDTree(np.vstack([c[:, :2] for c in _centrelines(world)]))
+    distance, _ = lines.query(grid)
+    return float(np.count_nonzero(distance > world.cell.cable.diameter_m)) * step**2
+
+
+def _dilate(c: Cell, point: np.ndarray) -> None:
+    pixel = c.projection.table_to_pixel(*point)
+    dilation = DilationPlan(pixel, pixel, 20.0, 400.0, 10.0, 0.0)
+    plan = ClusterDilation(c.kin, c.cfg).plan(dilation, c.projection)
+    assert plan.ok, plan.outcome.message
+    outcome = execute_plan(c.backend, plan)
+    assert outcome.ok, outcome.message
+    c.world.step(0.5)
+
+
+@pytest.mark.parametrize(
+    ("spacing_m", "bow_m", "shift_m"),
+    [(0.013, 0.03, 0.0), (0.011, 0.03, 0.0), (0.015, 0.02, 0.003)],
+)
+def test_a_cluster_dilation_frees_room_around_p_star(
+    cell: CellConfig,
+    camera: Camera,
+    kin: YumiKinematics,
+    cfg: RobotConfig,
+    spacing_m: float,
+    bow_m: float,
+    shift_m: float,
+) -> None:
+    c = _cluster(cell, camera, kin, cfg, spacing_m, bow_m)
+    try:
+        point = np.array([0.38 + shift_m, 0.05])
+        before = _free_area_m2(c.world, point, 0.03)
+        ends = _all_ends(c.world)
+        _dilate(c, point)
+        after = _free_area_m2(c.world, point, 0.03)
+        assert after >= 1.2 * before, f"free area {before * 1e4:.1f} -> {after * 1e4:.1f} cm^2"
+        _assert_cables_sound(c.world, ends)
+    finally:
+        c.world.close()
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known defect: the opened fingers part the cables to ~30 mm from p*, but while the "
-    "wrist turns they hook cables and drag them round and across p*; how far depends on the "
-    "start (2 of 4 hand-made clusters spread): here clearance 13.0 -> 13.3 mm, 17.0 needed",
+    reason="known defect: the opened fingers free the room around p* (the test above), but "
+    "while the wrist turns they hook a cable and drag it round and back across p*: here the "
+    "nearest cable goes from 13.0 to 3.3 mm, 17.0 needed",
 )
 def test_a_cluster_dilation_spreads_the_cables_around_p_star(cluster: Cell) -> None:
-    world, kin, cfg = cluster.world, cluster.kin, cluster.cfg
+    world = cluster.world
     point = np.array([0.38, 0.05])
     before = _clearance(world, point)
     ends = _all_ends(world)
-    pixel = cluster.projection.table_to_pixel(*point)
-    dilation = DilationPlan(pixel, pixel, 20.0, 400.0, 10.0, 0.0)
-    plan = ClusterDilation(kin, cfg).plan(dilation, cluster.projection)
-    assert plan.ok, plan.outcome.message
-    outcome = execute_plan(cluster.backend, plan)
-    assert outcome.ok, outcome.message
-    world.step(0.5)
+    _dilate(cluster, point)
     after = _clearance(world, point)
     width = world.cell.cable.diameter_m
     assert after >= before + width, f"clearance {before * 1e3:.1f} -> {after * 1e3:.1f} mm"
