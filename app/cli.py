@@ -255,6 +255,28 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_scenes(args: argparse.Namespace) -> int:
+    """Crossings and tangential crossings of the simulated cell's scenes, per tier."""
+    from app.progress import show_progress
+    from app.sim.scene_statistics import scene_statistics, statistics_markdown
+    from app.tree.episode_bench import STRESS_TIERS, parse_tiers
+
+    if args.seeds < 1:
+        raise TraceError(f"--seeds must be at least 1, got {args.seeds}")
+    tiers = [
+        (key, 4, STRESS_TIERS[key]) if key in STRESS_TIERS else (key, int(key), None)
+        for key in parse_tiers(args.tiers)
+    ]
+    seeds = range(args.seed, args.seed + args.seeds)
+    rows = scene_statistics(tiers, seeds, lambda done, total: show_progress(done, total, "scenes"))
+    sys.stdout.write(
+        statistics_markdown(rows)
+        + f"\n(seeds {seeds.start}-{seeds.stop - 1}, no objects; mean ± standard deviation "
+        "(range) of the counts on the settled true centrelines)\n"
+    )
+    return 0
+
+
 def cmd_train_segmenter(args: argparse.Namespace) -> int:
     logging.getLogger("app.learning").setLevel(logging.DEBUG if args.verbose else logging.INFO)
     return train_from_args(args)
@@ -431,6 +453,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_bench_sim)
+
+    p = sub.add_parser(
+        "bench-scenes",
+        help="crossings and tangential crossings of the simulated cell's scenes, per tier",
+    )
+    p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
+    p.add_argument("--seeds", type=int, default=20, help="scenes per tier (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="the first seed")
+    p.set_defaults(func=cmd_bench_scenes)
 
     p = sub.add_parser(
         "train-segmenter",

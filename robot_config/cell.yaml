@@ -90,6 +90,21 @@ background:
   texture_strength: 18.0
   # size of the texture's blotches [0.001..0.5]
   blotch_size_m: 0.04
+  # distractors lying on the table, at least the clearance from every cable (twice that from
+  # hubs and each other) [0..20], [0..0.2]: how many, drawn uniformly
+  distractor_count_min: 3
+  distractor_count_max: 6
+  distractor_clearance_m: 0.015
+  # white cable ties (thin strips, smallest and largest length) [0.005..0.3], [0.001..0.02]
+  tie_length_m: [0.04, 0.09]
+  tie_width_m: 0.004
+  tie_colour_rgb: [0.93, 0.93, 0.92]
+  # pale labels (smallest and largest side) [0.005..0.1]
+  label_size_m: [0.012, 0.03]
+  label_colour_rgb: [0.86, 0.84, 0.74]
+  # dark screw heads [0.001..0.02]
+  screw_diameter_m: 0.006
+  screw_colour_rgb: [0.30, 0.30, 0.33]
 
 simulation:
   # fixed time step and solver iterations [0.0005..0.02], [1..500]

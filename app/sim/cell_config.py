@@ -119,10 +119,22 @@ class ObjectConfig:
 
 @dataclass(frozen=True)
 class BackgroundConfig:
-    """Background clutter: a texture on the table."""
+    """Background clutter: a texture on the table and distractors lying on it, clear of the
+    cables: white cable ties, pale labels and dark screws."""
 
     texture_strength: float = field(metadata=bounds(0.0, 100.0))
     blotch_size_m: float = field(metadata=bounds(0.001, 0.5))
+    distractor_count_min: int = field(metadata=bounds(0, 20))
+    distractor_count_max: int = field(metadata=bounds(0, 20))
+    distractor_clearance_m: float = field(metadata=bounds(0.0, 0.2))
+    """From every cable's centreline (and twice that from the hubs and each other)."""
+    tie_length_m: tuple[float, float] = field(metadata=bounds(0.005, 0.3))
+    tie_width_m: float = field(metadata=bounds(0.001, 0.02))
+    tie_colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+    label_size_m: tuple[float, float] = field(metadata=bounds(0.005, 0.1))
+    label_colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
+    screw_diameter_m: float = field(metadata=bounds(0.001, 0.02))
+    screw_colour_rgb: RGB = field(metadata=bounds(0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -202,6 +214,15 @@ def _check(cfg: CellConfig, source: str) -> None:
             raise CellConfigError(f"{source}: 'objects.{lo}' must be <= 'objects.{hi}'")
     if ob.height_min_m > ob.height_max_m:
         raise CellConfigError(f"{source}: 'objects.height_min_m' must be <= 'height_max_m'")
+    bg = cfg.background
+    if bg.distractor_count_min > bg.distractor_count_max:
+        raise CellConfigError(
+            f"{source}: 'background.distractor_count_min' must be <= 'distractor_count_max'"
+        )
+    for key in ("tie_length_m", "label_size_m"):
+        lo, hi = getattr(bg, key)
+        if lo > hi:
+            raise CellConfigError(f"{source}: 'background.{key}' must be [smallest, largest]")
     if cfg.cable.link_length_m < 2.0 * cfg.cable.diameter_m:
         raise CellConfigError(f"{source}: 'cable.link_length_m' must be >= 2 cable diameters")
 

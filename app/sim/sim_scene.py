@@ -7,7 +7,8 @@ generator's nominal cable (180 cm) has the configured cable length. The map keep
 picture's orientation: the generator's image top is the table's far side (+x), its right the
 robot's right (-y), as the overhead camera sees it. Each cable's chain is as long as its
 centreline (0.62-1.02 of the nominal length). Foreground objects are dropped on random
-points of the cables; "background" clutter textures the table.
+points of the cables; "background" clutter textures the table and lays distractors on it
+(white cable ties, pale labels, dark screws) clear of the cables.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from app.scenes import synthetic
 from app.sim.camera import Camera, CameraConfig, load_camera_config
 from app.sim.cell_config import CellConfig, load_cell_config
 from app.sim.ground_truth import scene_ground_truth
 from app.sim.scene_render import render
-from app.sim.world import Hub, ObjectSpec, SimWorld, WorldError
+from app.sim.world import Hub, ObjectSpec, SimWorld, WorldError, smooth_centreline
 
 logger = logging.getLogger(__name__)
 
@@ -122,6 +124,63 @@ def _object_specs(world: SimWorld, layout: Layout, rng: np.random.Generator) -> 
     return specs
 
 
+#: Heights of the distractors: a cable tie, a label, a screw head.
+_TIE_HEIGHT_M = 0.0015
+_LABEL_HEIGHT_M = 0.0005
+_SCREW_HEIGHT_M = 0.003
+#: Distractors keep this far inside the workspace's edges.
+_DISTRACTOR_MARGIN_M = 0.03
+
+
+def _distractor_specs(
+    world: SimWorld, layout: Layout, rng: np.random.Generator
+) -> list[ObjectSpec]:
+    """Cable ties, labels and screws at random places of the workspace, clear of the cables,
+    the hubs and each other (see ``background`` in cell.yaml)."""
+    bg, ws = world.cell.background, world.cell.workspace
+    count = int(rng.integers(bg.distractor_count_min, bg.distractor_count_max + 1))
+    lines = cKDTree(
+        np.vstack([smooth_centreline(pts, 0.001)[:, :2] for pts in world.all_cable_points()])
+    )
+    hubs = np.array([[h.x_m, h.y_m] for h in layout.hubs])
+    clear = bg.distractor_clearance_m
+    specs: list[ObjectSpec] = []
+    for _ in range(_OBJECT_TRIES):
+        if len(specs) == count:
+            break
+        kind = ("tie", "label", "screw")[int(rng.integers(3))]
+        if kind == "tie":
+            size = (float(rng.uniform(*bg.tie_length_m)), bg.tie_width_m)
+            shape, height, colour = "box", _TIE_HEIGHT_M, bg.tie_colour_rgb
+        elif kind == "label":
+            size = (float(rng.uniform(*bg.label_size_m)), float(rng.uniform(*bg.label_size_m)))
+            shape, height, colour = "box", _LABEL_HEIGHT_M, bg.label_colour_rgb
+        else:
+            size = (bg.screw_diameter_m, bg.screw_diameter_m)
+            shape, height, colour = "cylinder", _SCREW_HEIGHT_M, bg.screw_colour_rgb
+        xy = np.array(
+            [
+                rng.uniform(ws.x_min_m + _DISTRACTOR_MARGIN_M, ws.x_max_m - _DISTRACTOR_MARGIN_M),
+                rng.uniform(ws.y_min_m + _DISTRACTOR_MARGIN_M, ws.y_max_m - _DISTRACTOR_MARGIN_M),
+            ]
+        )
+        yaw = float(rng.uniform(0.0, np.pi))
+        reach = 0.5 * float(np.hypot(*size))
+        taken = np.array([[d.x_m, d.y_m] for d in specs]).reshape(-1, 2)
+        if (
+            lines.query(xy)[0] < reach + clear
+            or np.any(np.hypot(*(hubs - xy).T) < 0.5 * world.cell.hubs.along_m + reach + 2 * clear)
+            or np.any(np.hypot(*(taken - xy).T) < 2 * reach + 2 * clear)
+        ):
+            continue
+        specs.append(ObjectSpec(shape, float(xy[0]), float(xy[1]), yaw, size, height, colour))
+    if len(specs) < count:
+        logger.warning(
+            "placed %d of %d distractors: no more room clear of cables", len(specs), count
+        )
+    return specs
+
+
 def build_world(
     layout: Layout,
     cell: CellConfig,
@@ -129,10 +188,12 @@ def build_world(
     objects: bool,
     gui: bool = False,
     robot: bool = False,
+    distractors: bool = False,
 ) -> SimWorld:
     """Build the world of a layout, settle it, drop objects (if asked) and settle again.
 
-    ``robot``: also load the YuMi, parked out of the camera's view.
+    ``robot``: also load the YuMi, parked out of the camera's view. ``distractors``: lay
+    cable ties, labels and screws on the bare table (background clutter), after the objects.
     """
     world = SimWorld(cell, gui=gui)
     try:
@@ -146,6 +207,9 @@ def build_world(
             for spec in _object_specs(world, layout, rng):
                 world.drop_object(spec)
             world.settle()
+        if distractors:
+            for spec in _distractor_specs(world, layout, rng):
+                world.add_distractor(spec)
     except WorldError:
         world.close()
         raise
@@ -175,7 +239,13 @@ def make_sim_scene(
     spec = layout_spec(tier, cell_cfg, n_cables)
     layout = draw_layout(spec, cell_cfg, rng)
     world = build_world(
-        layout, cell_cfg, rng, objects=clutter == "foreground", gui=gui, robot=robot
+        layout,
+        cell_cfg,
+        rng,
+        objects=clutter == "foreground",
+        gui=gui,
+        robot=robot,
+        distractors=clutter == "background",
     )
     camera = Camera(camera_cfg)
     image = render(world, camera, rng, textured=clutter == "background")

@@ -245,6 +245,7 @@ class SimWorld:
         self.plugs: list[int] = []
         self.cables: list[Cable] = []
         self.objects: list[SimObject] = []
+        self.distractors: list[SimObject] = []
         self.robot: int | None = None
         self.sim_time_s = 0.0
         tb = cell.table
@@ -509,9 +510,9 @@ class SimWorld:
                 top = max(top, float(pts[near, 2].max()) + self.cell.cable.radius_m)
         return top
 
-    def drop_object(self, spec: ObjectSpec) -> SimObject:
-        """Create a foreground object just above whatever lies under it; it falls when stepped."""
-        c, ob = self.client, self.cell.objects
+    def _shapes(self, spec: ObjectSpec) -> tuple[int, int]:
+        """The collision and visual shapes of a box or a cylinder."""
+        c = self.client
         sx, sy = spec.size_xy_m
         if spec.kind == "box":
             half = [sx / 2, sy / 2, spec.height_m / 2]
@@ -532,6 +533,26 @@ class SimWorld:
             )
         else:
             raise WorldError(f"unknown object kind {spec.kind!r}: use 'box' or 'cylinder'")
+        return col, vis
+
+    def add_distractor(self, spec: ObjectSpec) -> SimObject:
+        """A distractor lying on the bare table (a cable tie, a label, a screw): fixed there,
+        it collides but does not move when touched."""
+        col, vis = self._shapes(spec)
+        orn = p.getQuaternionFromEuler([0.0, 0.0, spec.yaw_rad])
+        z = self.cell.table.surface_z_m + spec.height_m / 2
+        body = p.createMultiBody(
+            0.0, col, vis, [spec.x_m, spec.y_m, z], orn, physicsClientId=self.client
+        )
+        obj = SimObject(spec, body)
+        self.distractors.append(obj)
+        return obj
+
+    def drop_object(self, spec: ObjectSpec) -> SimObject:
+        """Create a foreground object just above whatever lies under it; it falls when stepped."""
+        c, ob = self.client, self.cell.objects
+        col, vis = self._shapes(spec)
+        sx, sy = spec.size_xy_m
         reach = 0.5 * float(np.hypot(sx, sy))
         z = self.top_of_cables_near(spec.x_m, spec.y_m, reach) + ob.drop_height_m
         orn = p.getQuaternionFromEuler([0.0, 0.0, spec.yaw_rad])

@@ -11,8 +11,9 @@ from app.evaluation.metric import score_scene
 from app.perception.pipeline import perceive
 from app.sim.camera import CameraConfig
 from app.sim.cell_config import CellConfig
+from app.sim.pybullet_quiet import p
 from app.sim.sim_scene import draw_layout, layout_spec, make_sim_scene
-from app.sim.world import WorldError
+from app.sim.world import WorldError, smooth_centreline
 
 from .conftest import Scene
 
@@ -53,3 +54,31 @@ def test_perception_finds_the_hubs_and_connectors_of_a_render(tier1: Scene) -> N
     assert len(result.connectors) == 4
     score = score_scene(SceneGroundTruth.from_dict(tier1.gt), [c.path for c in result.cables])
     assert 0.0 <= score.percent_correct <= 100.0
+
+
+def test_background_clutter_lays_distractors_clear_of_the_cables(
+    cell: CellConfig, camera_cfg: CameraConfig
+) -> None:
+    bg = cell.background
+    seen = set()
+    for seed in (1, 2):
+        image, gt, world = make_sim_scene(1, seed, "background", cell, camera_cfg)
+        try:
+            specs = [d.spec for d in world.distractors]
+            assert bg.distractor_count_min <= len(specs) <= bg.distractor_count_max
+            assert gt["objects"] == []  # table clutter, not objects lying on cables
+            lines = np.vstack([smooth_centreline(q, 0.001) for q in world.all_cable_points()])
+            for spec in specs:
+                seen.add((spec.kind, spec.colour_rgb))
+                reach = 0.5 * np.hypot(*spec.size_xy_m)
+                gap = np.hypot(*(lines[:, :2] - [spec.x_m, spec.y_m]).T).min() - reach
+                assert gap >= bg.distractor_clearance_m - 1e-9
+                body = next(d.body for d in world.distractors if d.spec is spec)
+                pos, _ = p.getBasePositionAndOrientation(body, physicsClientId=world.client)
+                assert pos[2] == pytest.approx(cell.table.surface_z_m + spec.height_m / 2)
+        finally:
+            world.close()
+        again, _, world = make_sim_scene(1, seed, "background", cell, camera_cfg)
+        world.close()
+        assert np.array_equal(image, again)  # the same seed, the same distractors
+    assert len(seen) >= 2  # more than one kind of distractor
