@@ -177,6 +177,40 @@ def test_set_gripper_drives_both_fingers(sim: PybulletBackend, world: SimWorld) 
     assert sim.gripper_state()["right"] == pytest.approx(0.0, abs=1e-3)
 
 
+def test_fingers_closing_on_an_off_centre_object_stay_mirrored_and_hold_it(
+    sim: PybulletBackend, world: SimWorld
+) -> None:
+    assert sim.set_gripper("left", 0.02).ok
+    tcp = _joint_index(world, "gripper_l_tcp_joint")
+    pos, orn = p.getLinkState(world.robot, tcp, physicsClientId=world.client)[4:6]
+    frame = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+    # a fixed 20 mm block between the open fingers' pads (behind the tips, along the TCP's
+    # -z), 6 mm off their centre line along the opening axis (the TCP's x)
+    centre = np.array(pos) + 0.006 * frame[:, 0] - 0.012 * frame[:, 2]
+    half = [0.01, 0.005, 0.005]
+    block = p.createMultiBody(
+        0.0,
+        p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=world.client),
+        -1,
+        centre.tolist(),
+        orn,
+        physicsClientId=world.client,
+    )
+    assert sim.set_gripper("left", 0.0).ok
+    sim.step(0.2)
+    fingers = [
+        p.getJointState(world.robot, _joint_index(world, n), physicsClientId=world.client)[0]
+        for n in ("gripper_l_joint", "gripper_l_joint_m")
+    ]
+    # coupled as the URDF's mimic says: one finger touches, the other stops as far open
+    assert fingers[0] == pytest.approx(fingers[1], abs=1e-3)
+    assert 0.003 < np.mean(fingers) < 0.02  # stopped on the block, not closed through it
+    pressed = sum(
+        c[9] for c in p.getContactPoints(world.robot, block, physicsClientId=world.client)
+    )
+    assert pressed > 10.0  # held with the grip force, not the position motor's few newtons
+
+
 def test_step_advances_the_sim_clock_in_whole_physics_steps(
     sim: PybulletBackend, cell: CellConfig
 ) -> None:
