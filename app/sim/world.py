@@ -8,7 +8,9 @@ links are off. Both end links are held by fixed constraints to their hubs. A cab
 along a centreline on the table; where it crosses a cable laid before it (or an earlier part
 of itself) it is lifted over it, with a gentle ramp, and the world is then let settle.
 
-The YuMi (optional) is loaded from its URDF with both arms parked out of the camera's view.
+The YuMi (optional) is loaded from its URDF with both arms parked out of the camera's view,
+each gripper's two fingers coupled as the URDF's ``<mimic>`` says. Distractors (background
+clutter) are fixed boxes and cylinders on the bare table.
 Cables are invisible to pybullet's renderer (except in the GUI): :mod:`app.sim.scene_render`
 draws them as smooth tubes from the
 chains' joint points (:meth:`SimWorld.cable_points`).
