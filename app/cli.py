@@ -259,14 +259,11 @@ def cmd_bench_scenes(args: argparse.Namespace) -> int:
     """Crossings and tangential crossings of the simulated cell's scenes, per tier."""
     from app.progress import show_progress
     from app.sim.scene_statistics import scene_statistics, statistics_markdown
-    from app.tree.episode_bench import STRESS_TIERS, parse_tiers
+    from app.tree.episode_bench import parse_tiers, tier_and_cables
 
     if args.seeds < 1:
         raise TraceError(f"--seeds must be at least 1, got {args.seeds}")
-    tiers = [
-        (key, 4, STRESS_TIERS[key]) if key in STRESS_TIERS else (key, int(key), None)
-        for key in parse_tiers(args.tiers)
-    ]
+    tiers = [(key, *tier_and_cables(key)) for key in parse_tiers(args.tiers)]
     seeds = range(args.seed, args.seed + args.seeds)
     rows = scene_statistics(tiers, seeds, lambda done, total: show_progress(done, total, "scenes"))
     sys.stdout.write(

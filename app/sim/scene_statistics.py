@@ -1,7 +1,7 @@
 """How many crossings the simulated cell's scenes have, per tier (a measurement, not a test).
 
-For each tier and seed, the scene generator's layout is laid in the pybullet cell and settled,
-exactly as :func:`app.sim.sim_scene.make_sim_scene` does, and its crossings and tangential
+For each tier and seed, the scene is laid in the pybullet cell and settled as for ``run.py
+scene`` (:func:`app.sim.sim_scene.settled_scene_world`), and its crossings and tangential
 crossings are counted on the true centrelines the camera sees (the ground truth's own count,
 CONTRACTS.md §2); the image is not rendered. The rows compare the mean over the seeds with
 the generator's targets (METHOD.md's table: crossings 12/15/30/40, tangential 2/3/3-4/4-5;
@@ -19,7 +19,7 @@ import numpy as np
 from app.sim.camera import Camera, load_camera_config
 from app.sim.cell_config import load_cell_config
 from app.sim.ground_truth import scene_ground_truth
-from app.sim.sim_scene import build_world, draw_layout, layout_spec
+from app.sim.sim_scene import layout_spec, settled_scene_world
 
 log = logging.getLogger(__name__)
 
@@ -58,9 +58,7 @@ def scene_statistics(
         spec = layout_spec(tier, cell, n_cables)
         crossings, tangential = [], []
         for seed in seeds:
-            rng = np.random.default_rng(seed)  # the same draws as make_sim_scene's
-            layout = draw_layout(spec, cell, rng)
-            world = build_world(layout, cell, rng, objects=False)
+            world, _ = settled_scene_world(tier, seed, "none", cell, n_cables)
             try:
                 gt = scene_ground_truth(world, camera, tier=tier, seed=seed)
             finally:

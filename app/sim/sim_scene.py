@@ -216,22 +216,23 @@ def build_world(
     return world
 
 
-def make_sim_scene(
+def settled_scene_world(
     tier: int,
     seed: int,
     clutter: str,
     cell_cfg: CellConfig,
-    camera_cfg: CameraConfig,
     n_cables: int | None = None,
     gui: bool = False,
     robot: bool = False,
-) -> tuple[np.ndarray, dict, SimWorld]:
-    """A settled, rendered random scene: (RGB uint8 image, CONTRACTS.md §2 dict, the world).
+) -> tuple[SimWorld, np.random.Generator]:
+    """The settled world of a random scene, not yet rendered, and the scene's generator with
+    the draws of the layout, objects and distractors taken (the render's come next).
 
     All randomness comes from ``np.random.default_rng(seed)``. ``clutter``: ``"none"``,
-    ``"foreground"`` (objects on the cables) or ``"background"`` (a textured table). The
-    caller owns the world (``world.close()``). ``n_cables`` overrides the tier's count (see
-    :func:`layout_spec`); ``robot`` loads the parked YuMi; ``gui`` opens pybullet's window.
+    ``"foreground"`` (objects on the cables) or ``"background"`` (a textured table with
+    distractors). The caller owns the world (``world.close()``). ``n_cables`` overrides the
+    tier's count (see :func:`layout_spec`); ``robot`` loads the parked YuMi; ``gui`` opens
+    pybullet's window.
     """
     if clutter not in CLUTTER:
         raise WorldError(f"clutter must be one of {CLUTTER}, got {clutter!r}")
@@ -247,6 +248,22 @@ def make_sim_scene(
         robot=robot,
         distractors=clutter == "background",
     )
+    return world, rng
+
+
+def make_sim_scene(
+    tier: int,
+    seed: int,
+    clutter: str,
+    cell_cfg: CellConfig,
+    camera_cfg: CameraConfig,
+    n_cables: int | None = None,
+    gui: bool = False,
+    robot: bool = False,
+) -> tuple[np.ndarray, dict, SimWorld]:
+    """A settled, rendered random scene: (RGB uint8 image, CONTRACTS.md §2 dict, the world);
+    see :func:`settled_scene_world` for the arguments. The caller owns the world."""
+    world, rng = settled_scene_world(tier, seed, clutter, cell_cfg, n_cables, gui, robot)
     camera = Camera(camera_cfg)
     image = render(world, camera, rng, textured=clutter == "background")
     gt = scene_ground_truth(world, camera, tier=tier, seed=seed)

@@ -64,6 +64,12 @@ def parse_tiers(text: str) -> list[str]:
     return keys
 
 
+def tier_and_cables(key: str) -> tuple[int, int | None]:
+    """A tier key's scene tier and cable count (None: the tier's own): ``"stress6"`` is tier
+    4's statistics with 6 cables."""
+    return (4, STRESS_TIERS[key]) if key in STRESS_TIERS else (int(key), None)
+
+
 def trial_specs(
     tiers: list[str],
     per_tier: int,
@@ -77,7 +83,7 @@ def trial_specs(
         raise BenchError(f"--per-tier must be at least 1, got {per_tier}")
     specs = []
     for key in tiers:
-        tier, n_cables = (4, STRESS_TIERS[key]) if key in STRESS_TIERS else (int(key), None)
+        tier, n_cables = tier_and_cables(key)
         tier_index = tier if key not in STRESS_TIERS else 4 + STRESS_TIERS[key]
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier_index * 1_000 + k
