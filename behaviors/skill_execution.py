@@ -6,14 +6,16 @@ outcome goes into the step's record and the attempt memory: the step is over eit
 next one sees what changed), and FAILURE only when it had nothing to run, so that the tree
 tries its next option. The skill's motions are started in ``initialise`` and polled in
 ``update`` on the backend's clock; ``terminate`` cancels a motion still running. When a
-motion fails (the arm blocked, a step refused), the arm goes home by a lift and a joint move
-before the step ends. A backend fault (an exception, or a BACKEND_FAULT outcome) or a step
-that runs past ``step_timeout_s`` ends the episode: nothing more is sent.
+motion fails (the arm blocked, a step refused), the arm (each arm of a bimanual plan, in
+turn) goes home by a lift and a joint move before the step ends. A backend fault (an
+exception, or a BACKEND_FAULT outcome) or a step that runs past ``step_timeout_s`` ends the
+episode: nothing more is sent.
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import py_trees
 from py_trees.common import Access, Status
@@ -32,7 +34,7 @@ from app.tree.episode_state import (
 from app.tree.tree_config import TreeConfig
 from behaviors.handles import take_handles
 from skills.move_home import MoveHome
-from skills.sequence import SequenceRunner, SkillPlan
+from skills.sequence import BOTH_ARMS, SequenceRunner, SkillPlan
 
 log = logging.getLogger(__name__)
 
@@ -69,6 +71,11 @@ class SkillExecution(py_trees.behaviour.Behaviour):
         """The next job once one has succeeded (None: no more). One job by default."""
         return None
 
+    def job_targets(self) -> tuple[tuple[float, float], ...]:
+        """Where the job that just ended acted (image pixels), for the attempt memory: its
+        target by default."""
+        return (self._target,)
+
     # -- the state machine -------------------------------------------------------------
     def initialise(self) -> None:
         self._runner = None
@@ -85,7 +92,7 @@ class SkillExecution(py_trees.behaviour.Behaviour):
         self._target = target_xy
         self._arm = self._arm or plan.arm
         self._runner = SequenceRunner(self.handles.backend, plan)
-        self.feedback_message = f"{plan.skill} by the {plan.arm} arm"
+        self.feedback_message = f"{plan.skill} by {plan.who}"
 
     def update(self) -> Status:
         if self.choice is None:
@@ -110,12 +117,13 @@ class SkillExecution(py_trees.behaviour.Behaviour):
                     if not outcome.ok:
                         return self._fault(f"the arm cannot go home: {outcome.message}")
                     return self._finish()
-                self.bb.get(keys.MEMORY).record(
-                    self.primitive, self._target, self.bb.get(keys.STEP), outcome.ok
-                )
+                for target in self.job_targets():
+                    self.bb.get(keys.MEMORY).record(
+                        self.primitive, target, self.bb.get(keys.STEP), outcome.ok
+                    )
                 if not outcome.ok:
                     self._outcome = outcome
-                    if not self._recover(self._runner.plan.arm):
+                    if not self._recover(self._runner.plan.arms):
                         return self._finish()
                     continue
                 self._outcome = outcome
@@ -126,16 +134,19 @@ class SkillExecution(py_trees.behaviour.Behaviour):
         except TraceError as exc:
             return self._fault(f"backend error: {exc}")
 
-    def _recover(self, arm: str | None) -> bool:
-        """Start the failed arm's way home; False when it cannot be planned (the episode's
-        end then sends the robot home if it can)."""
-        if arm is None:
+    def _recover(self, arms: tuple[str, ...]) -> bool:
+        """Start the failed plan's arms' way home (one after the other); False when it
+        cannot be planned (the episode's end then sends the robot home if it can)."""
+        if not arms:
             return False
         self.handles.backend.sync_kinematics()
-        plan = self.home.plan_recovery(arm)
-        if not plan.ok:
-            log.warning("after the failed %s: %s", self.primitive.value, plan.outcome.message)
-            return False
+        plans = [self.home.plan_recovery(arm) for arm in arms]
+        for plan in plans:
+            if not plan.ok:
+                log.warning("after the failed %s: %s", self.primitive.value, plan.outcome.message)
+                return False
+        steps = tuple(step for plan in plans for step in plan.steps)
+        plan = replace(plans[0], arm=plans[0].arm if len(plans) == 1 else BOTH_ARMS, steps=steps)
         self._recovering = True
         self._runner = SequenceRunner(self.handles.backend, plan)
         return True

@@ -10,6 +10,10 @@ each step, plans joint and straight-line moves from there (:mod:`app.robot.traje
 runs :func:`~app.robot.safety_gate.check_motion` on each with the arm put at the move's start
 in the kinematics (restored afterwards) and the other arm where it is now.
 
+A plan may also move both arms at once (:mod:`skills.bimanual` lines two arms' plans up into
+one): its steps are then :class:`~app.robot.trajectory.BimanualMotion` values, or single-arm
+trajectories while the other arm waits, and gripper commands.
+
 :class:`SequenceRunner` sends a plan's steps one by one through a backend without blocking:
 each :meth:`SequenceRunner.tick` starts the next step once the previous motion has ended and
 returns the skill's outcome when the sequence is over (``None`` while it runs), which is how
@@ -25,10 +29,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.backends.backend import ExecutionStatus, MotionOutcome, RobotBackend
-from app.robot.kinematics import YumiKinematics
+from app.robot.kinematics import ARMS, YumiKinematics
 from app.robot.robot_config import RobotConfig
 from app.robot.safety_gate import check_motion
-from app.robot.trajectory import JointTrajectory, PlanResult, plan_joint_move, plan_line_move
+from app.robot.trajectory import (
+    BimanualMotion,
+    JointTrajectory,
+    PlanResult,
+    plan_joint_move,
+    plan_line_move,
+)
 from skills.arm_choice import arm_preference
 
 log = logging.getLogger(__name__)
@@ -45,8 +55,11 @@ class GripperCommand:
     opening_m: float
 
 
-#: One step of a skill: an arm motion or a gripper command.
-Step = JointTrajectory | GripperCommand
+#: One step of a skill: an arm motion, both arms' motion at once, or a gripper command.
+Step = JointTrajectory | BimanualMotion | GripperCommand
+
+#: :attr:`SkillPlan.arm` of a plan that moves both arms.
+BOTH_ARMS = "both"
 
 
 #: How a skill (its planning or its execution) ended, and why: the backends' typed outcome.
@@ -55,7 +68,8 @@ SkillOutcome = MotionOutcome
 
 @dataclass(frozen=True)
 class SkillPlan:
-    """A skill's full motion sequence for ``arm``, or (no steps) why there is none."""
+    """A skill's full motion sequence for ``arm`` (:data:`BOTH_ARMS` when it moves both), or
+    (no steps) why there is none."""
 
     skill: str
     arm: str | None
@@ -68,7 +82,25 @@ class SkillPlan:
 
     @property
     def trajectories(self) -> tuple[JointTrajectory, ...]:
-        return tuple(s for s in self.steps if isinstance(s, JointTrajectory))
+        """Every arm trajectory of the plan, in order (a bimanual step's left one first)."""
+        out: list[JointTrajectory] = []
+        for step in self.steps:
+            if isinstance(step, JointTrajectory):
+                out.append(step)
+            elif isinstance(step, BimanualMotion):
+                out.extend(step.trajectories)
+        return tuple(out)
+
+    @property
+    def arms(self) -> tuple[str, ...]:
+        """The arms the plan moves, in the robot's order."""
+        moved = {traj.arm for traj in self.trajectories}
+        return tuple(arm for arm in ARMS if arm in moved)
+
+    @property
+    def who(self) -> str:
+        """Who runs it, for people: "the left arm", "both arms"."""
+        return "both arms" if self.arm == BOTH_ARMS else f"the {self.arm} arm"
 
     @classmethod
     def failure(
@@ -183,6 +215,9 @@ class SequenceRunner:
             self._next += 1
             if isinstance(step, GripperCommand):
                 result = self.backend.set_gripper(step.arm, step.opening_m)
+            elif isinstance(step, BimanualMotion):
+                result = self.backend.start_bimanual(step)
+                self._waiting = result.ok
             else:
                 result = self.backend.start_motion(step)
                 self._waiting = result.ok

@@ -9,8 +9,14 @@ form built on those three and :meth:`RobotBackend.step`.
 
 The backend has its own clock (:meth:`RobotBackend.now_s`, :meth:`RobotBackend.step`):
 simulated time in simulation, where ``step`` advances the physics, and wall time on the real
-robot, where ``step`` waits. One motion runs at a time (either arm): the safety gate checks a
-motion against the other arm where it is now, which holds only while that arm stands still.
+robot, where ``step`` waits. One motion runs at a time. Either one arm's
+(:meth:`RobotBackend.start_motion`: the safety gate checks it against the other arm where it
+is now, which holds only while that arm stands still), or, on a backend whose
+:attr:`RobotBackend.supports_bimanual` is true, both arms' together
+(:meth:`RobotBackend.start_bimanual`: a :class:`~app.robot.trajectory.BimanualMotion`,
+checked as a whole). The other backends refuse bimanual motions with a PRECONDITION_FAILURE
+that says so; callers ask ``supports_bimanual`` first and move the arms in turn where it is
+false.
 
 Gripper commands (:meth:`RobotBackend.set_gripper`) are blocking: the fingers' travel is short
 and the behaviour tree gains nothing from polling it.
@@ -32,7 +38,7 @@ import numpy as np
 
 from app.errors import TraceError
 from app.robot.kinematics import ARMS
-from app.robot.trajectory import JointTrajectory
+from app.robot.trajectory import BimanualMotion, JointTrajectory
 
 log = logging.getLogger(__name__)
 
@@ -76,15 +82,22 @@ class MotionOutcome:
         return cls(ExecutionStatus.SUCCESS)
 
 
-def start_refusal(trajectory: JointTrajectory, busy: bool) -> MotionOutcome | None:
-    """Why a backend cannot start ``trajectory`` (a motion is already running, or the arm is
-    not one of the robot's), or None when it can."""
+def start_refusal(motion: JointTrajectory | BimanualMotion, busy: bool) -> MotionOutcome | None:
+    """Why a backend cannot start ``motion`` (a motion is already running, an arm is not one
+    of the robot's, a bimanual motion's sides are not its left and right arms), or None
+    when it can."""
     if busy:
         return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
-    if trajectory.arm not in ARMS:
-        return MotionOutcome(
-            ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {trajectory.arm!r}"
-        )
+    if isinstance(motion, BimanualMotion):
+        if (motion.left.arm, motion.right.arm) != ("left", "right"):
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"a bimanual motion moves the left and the right arm, got "
+                f"{motion.left.arm!r} and {motion.right.arm!r}",
+            )
+        return None
+    if motion.arm not in ARMS:
+        return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {motion.arm!r}")
     return None
 
 
@@ -115,6 +128,20 @@ class RobotBackend(ABC):
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
         """Start moving ``trajectory.arm`` along ``trajectory`` and return at once: SUCCESS
         when the motion was accepted and started, or why it was not (nothing moves then)."""
+
+    #: Whether :meth:`start_bimanual` can move both arms at once on this backend.
+    supports_bimanual: bool = False
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        """Start moving both arms along ``motion`` and return at once, as
+        :meth:`start_motion`; the motion ends when both arms have ended, or as soon as one
+        fails (both then hold where they are). Refused here: this backend moves one arm at
+        a time."""
+        del motion
+        return MotionOutcome(
+            ExecutionStatus.PRECONDITION_FAILURE,
+            f"{type(self).__name__} moves one arm at a time: no bimanual motion",
+        )
 
     @abstractmethod
     def motion_status(self) -> MotionStatus:

@@ -3,8 +3,9 @@
 :class:`FakeBackend` keeps both arms' joints and fingers and a clock of its own. A motion
 moves the arm to the trajectory's last sample at once (``timed=False``), or along its samples
 as :meth:`FakeBackend.step` advances the clock (``timed=True``), so that polling, cancelling
-and timeouts can be tested. :meth:`FakeBackend.fail_next_motion` makes the next motion fail
-halfway (EXECUTION_FAILURE, the arm left at its middle sample). :meth:`FakeBackend.capture_image`
+and timeouts can be tested; a bimanual motion moves both arms so, and ends when both have.
+:meth:`FakeBackend.fail_next_motion` makes the next motion fail halfway (EXECUTION_FAILURE, the
+arm, or both arms, left at the middle). :meth:`FakeBackend.capture_image`
 returns the image it was given (or was last shown, :meth:`FakeBackend.show`).
 """
 
@@ -26,7 +27,7 @@ from app.backends.backend import (
 from app.backends.factory import register_backend
 from app.robot.kinematics import ARMS, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.trajectory import JointTrajectory
+from app.robot.trajectory import BimanualMotion, JointTrajectory
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,7 @@ class FakeBackend(RobotBackend):
         self._image = np.zeros((8, 8, 3), np.uint8) if image is None else image.copy()
         self._timed = timed
         self._clock = 0.0
-        self._active: JointTrajectory | None = None
+        self._active: tuple[JointTrajectory, ...] | None = None
         self._started_at = 0.0
         self._fail_next: str | None = None
         self._fail_at_s: float | None = None
@@ -58,6 +59,7 @@ class FakeBackend(RobotBackend):
         self._outcome: MotionOutcome | None = None
         self._closed = False
         self.motions: list[JointTrajectory] = []
+        self.bimanual_motions: list[BimanualMotion] = []
         self.gripper_commands: list[tuple[str, float]] = []
 
     def show(self, image: np.ndarray) -> None:
@@ -72,34 +74,50 @@ class FakeBackend(RobotBackend):
         if self._closed:
             raise BackendError("fake backend: used after close()")
 
+    supports_bimanual = True
+
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
         self._check_open()
         if (refusal := start_refusal(trajectory, busy=self._active is not None)) is not None:
             return refusal
         self.motions.append(trajectory)
-        self._active = trajectory
+        log.debug("fake backend: %s-arm motion of %.3f s", trajectory.arm, trajectory.duration_s)
+        return self._begin((trajectory,))
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        self._check_open()
+        if (refusal := start_refusal(motion, busy=self._active is not None)) is not None:
+            return refusal
+        self.bimanual_motions.append(motion)
+        log.debug("fake backend: bimanual motion of %.3f s", motion.duration_s)
+        return self._begin(motion.trajectories)
+
+    def _begin(self, trajectories: tuple[JointTrajectory, ...]) -> MotionOutcome:
+        self._active = trajectories
         self._started_at = self._clock
         self._outcome = None
+        duration = max(traj.duration_s for traj in trajectories)
         if self._fail_next is not None:
-            self._fail_at_s = 0.5 * trajectory.duration_s
+            self._fail_at_s = 0.5 * duration
             self._fail_message, self._fail_next = self._fail_next, None
-        log.debug("fake backend: %s-arm motion of %.3f s", trajectory.arm, trajectory.duration_s)
         if not self._timed:
-            self._advance(trajectory.duration_s)
+            self._advance(duration)
         return MotionOutcome.success()
 
     def _advance(self, elapsed_s: float) -> None:
         """Move the active motion to ``elapsed_s`` after its start; end it at its end or at
         the planned failure."""
-        traj = self._active
-        assert traj is not None
+        active = self._active
+        assert active is not None
         if self._fail_at_s is not None and elapsed_s >= self._fail_at_s:
-            self._joints[traj.arm] = self._sample(traj, self._fail_at_s)
+            for traj in active:
+                self._joints[traj.arm] = self._sample(traj, self._fail_at_s)
             self._finish(MotionOutcome(ExecutionStatus.EXECUTION_FAILURE, self._fail_message))
             self._fail_at_s = None
             return
-        self._joints[traj.arm] = self._sample(traj, elapsed_s)
-        if elapsed_s >= traj.duration_s:
+        for traj in active:
+            self._joints[traj.arm] = self._sample(traj, elapsed_s)
+        if all(elapsed_s >= traj.duration_s for traj in active):
             self._finish(MotionOutcome.success())
 
     @staticmethod

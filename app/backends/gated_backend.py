@@ -4,8 +4,10 @@
 a trajectory on it refreshes the kinematics from the inner backend's measured joints (the
 gate checks a motion's first sample and the other arm against them) and runs
 :func:`~app.robot.safety_gate.check_motion`; a refused motion is answered SAFETY_REFUSED with
-the gate's reasons and never reaches the inner backend. A motion while another one runs, and a
-gripper opening outside the fingers' travel, are refused as PRECONDITION_FAILURE.
+the gate's reasons and never reaches the inner backend. A bimanual motion is checked whole
+(:func:`~app.robot.safety_gate.check_bimanual`), each arm against the other one moving. A
+motion while another one runs, and a gripper opening outside the fingers' travel, are refused
+as PRECONDITION_FAILURE.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ from app.backends.backend import (
 )
 from app.robot.kinematics import ARMS, FINGER_RANGE_M, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.safety_gate import check_motion
-from app.robot.trajectory import JointTrajectory
+from app.robot.safety_gate import check_bimanual, check_motion
+from app.robot.trajectory import BimanualMotion, JointTrajectory
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +65,30 @@ class GatedBackend(RobotBackend):
             log.warning("refused a %s-arm motion before the backend: %s", trajectory.arm, reasons)
             return MotionOutcome(ExecutionStatus.SAFETY_REFUSED, reasons)
         return self.inner.start_motion(trajectory)
+
+    @property
+    def supports_bimanual(self) -> bool:  # type: ignore[override]
+        return self.inner.supports_bimanual
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        if self.inner.motion_status().running:
+            return MotionOutcome(
+                ExecutionStatus.PRECONDITION_FAILURE,
+                "a motion is running: the bimanual motion must wait for it",
+            )
+        if not self.inner.supports_bimanual:
+            return self.inner.start_bimanual(motion)
+        try:
+            self.sync_kinematics()
+        except BackendError as exc:
+            log.error("cannot read the robot's state before a motion: %s", exc)
+            return MotionOutcome(ExecutionStatus.BACKEND_FAULT, str(exc))
+        verdict = check_bimanual(motion, self.kin, self.cfg)
+        if not verdict.ok:
+            reasons = "; ".join(verdict.reasons)
+            log.warning("refused a bimanual motion before the backend: %s", reasons)
+            return MotionOutcome(ExecutionStatus.SAFETY_REFUSED, reasons)
+        return self.inner.start_bimanual(motion)
 
     def motion_status(self) -> MotionStatus:
         return self.inner.motion_status()

@@ -14,6 +14,9 @@ pybullet's position motors, so the arms push cables and carry objects through co
   next motion, planned from this goal, passes the gate). It ends EXECUTION_FAILURE when a joint
   lags its target by more than ``lag_limit_rad`` (the arm is blocked) or has not reached the
   goal ``settle_limit_s`` after the end; the arm then holds where it is.
+- A bimanual motion (:meth:`PybulletBackend.start_bimanual`) drives both arms so in the same
+  physics steps; it ends SUCCESS when both are at their goals and EXECUTION_FAILURE as soon as
+  either fails, both arms then holding where they are.
 - :meth:`PybulletBackend.cancel` holds the measured pose. Nothing moves but in
   :meth:`PybulletBackend.step` (and in the blocking :meth:`PybulletBackend.set_gripper`),
   which advances the physics on the world's clock (:meth:`PybulletBackend.now_s`).
@@ -56,7 +59,7 @@ from app.robot.kinematics import (
     controller_to_chain,
 )
 from app.robot.robot_config import ARM_SUFFIXES, RobotConfig
-from app.robot.trajectory import JointTrajectory
+from app.robot.trajectory import BimanualMotion, JointTrajectory
 from app.sim.camera import Camera
 from app.sim.pybullet_quiet import p
 from app.sim.scene_render import render
@@ -144,7 +147,7 @@ class PybulletBackend(RobotBackend):
             "right": controller_to_chain(rob.park_right_rad),
             "left": controller_to_chain(rob.park_left_rad),
         }
-        self._active: JointTrajectory | None = None
+        self._active: tuple[JointTrajectory, ...] | None = None
         self._started_at = 0.0
         self._outcome: MotionOutcome | None = None
         self._pending_s = 0.0
@@ -252,21 +255,34 @@ class PybulletBackend(RobotBackend):
 
     # -- RobotBackend -------------------------------------------------------------------------
 
+    supports_bimanual = True
+
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
         self._check_open()
         if (refusal := start_refusal(trajectory, busy=self._active is not None)) is not None:
             return refusal
-        if trajectory.positions_rad.ndim != 2 or trajectory.positions_rad.shape[1] != 7:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE,
-                f"a trajectory needs (N, 7) positions, got {trajectory.positions_rad.shape}",
-            )
-        self._active = trajectory
-        self._started_at = self.now_s()
-        self._outcome = None
         log.debug(
             "pybullet backend: %s-arm motion of %.3f s", trajectory.arm, trajectory.duration_s
         )
+        return self._begin((trajectory,))
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        self._check_open()
+        if (refusal := start_refusal(motion, busy=self._active is not None)) is not None:
+            return refusal
+        log.debug("pybullet backend: bimanual motion of %.3f s", motion.duration_s)
+        return self._begin(motion.trajectories)
+
+    def _begin(self, trajectories: tuple[JointTrajectory, ...]) -> MotionOutcome:
+        for traj in trajectories:
+            if traj.positions_rad.ndim != 2 or traj.positions_rad.shape[1] != 7:
+                return MotionOutcome(
+                    ExecutionStatus.PRECONDITION_FAILURE,
+                    f"a trajectory needs (N, 7) positions, got {traj.positions_rad.shape}",
+                )
+        self._active = trajectories
+        self._started_at = self.now_s()
+        self._outcome = None
         return MotionOutcome.success()
 
     def _target(self, traj: JointTrajectory, t: float) -> tuple[np.ndarray, np.ndarray]:
@@ -292,49 +308,60 @@ class PybulletBackend(RobotBackend):
 
     def _physics_step(self) -> None:
         """One physics step, the active motion's targets set for the end of it, and the
-        motion's progress checked after it."""
-        traj = self._active
-        if traj is not None:
+        motion's progress checked after it (each arm's, for a bimanual motion: it ends when
+        both arms are at their goals, and fails, holding both, as soon as one fails)."""
+        active = self._active
+        if active is not None:
             t_next = self.now_s() + self._dt - self._started_at
-            q, qd = self._target(traj, t_next)
-            self._drive_arm(traj.arm, q, qd)
+            for traj in active:
+                q, qd = self._target(traj, t_next)
+                self._drive_arm(traj.arm, q, qd)
         self.world.step(self._dt)
-        if traj is None:
+        if active is None:
             return
         elapsed = self.now_s() - self._started_at
+        arrived = 0
+        for traj in active:
+            failure = self._progress(traj, elapsed)
+            if failure is not None:
+                for held in active:
+                    self._hold_arm(held.arm, self._measured(held.arm))
+                self._finish(MotionOutcome(ExecutionStatus.EXECUTION_FAILURE, failure))
+                return
+            arrived += elapsed >= traj.duration_s and self._at_goal(traj)
+        if arrived == len(active):
+            self._finish(MotionOutcome.success())
+
+    def _at_goal(self, traj: JointTrajectory) -> bool:
+        return bool(np.abs(self._measured(traj.arm) - traj.goal).max() <= self.goal_tolerance_rad)
+
+    def _progress(self, traj: JointTrajectory, elapsed: float) -> str | None:
+        """Why ``traj``'s arm has failed ``elapsed`` after the motion's start, or None."""
         target, _ = self._target(traj, elapsed)
-        measured = self._measured(traj.arm)
-        error = np.abs(measured - target)
+        error = np.abs(self._measured(traj.arm) - target)
         worst = int(np.argmax(error))
         if elapsed >= traj.duration_s and error[worst] <= self.goal_tolerance_rad:
-            self._finish(MotionOutcome.success())
-        elif error[worst] > self.lag_limit_rad:
-            self._hold_arm(traj.arm, measured)
-            self._finish(
-                MotionOutcome(
-                    ExecutionStatus.EXECUTION_FAILURE,
-                    f"the {traj.arm} arm is blocked: joint {CHAIN_ORDER[worst]} lags its "
-                    f"target by {error[worst]:.3f} rad at {elapsed:.2f} s of "
-                    f"{traj.duration_s:.2f} s",
-                )
+            return None
+        if error[worst] > self.lag_limit_rad:
+            return (
+                f"the {traj.arm} arm is blocked: joint {CHAIN_ORDER[worst]} lags its "
+                f"target by {error[worst]:.3f} rad at {elapsed:.2f} s of "
+                f"{traj.duration_s:.2f} s"
             )
-        elif elapsed >= traj.duration_s + self.settle_limit_s:
-            self._hold_arm(traj.arm, measured)
-            self._finish(
-                MotionOutcome(
-                    ExecutionStatus.EXECUTION_FAILURE,
-                    f"the {traj.arm} arm did not reach its goal: joint {CHAIN_ORDER[worst]} "
-                    f"is {error[worst]:.4f} rad off {self.settle_limit_s:.2f} s after the end",
-                )
+        if elapsed >= traj.duration_s + self.settle_limit_s:
+            return (
+                f"the {traj.arm} arm did not reach its goal: joint {CHAIN_ORDER[worst]} "
+                f"is {error[worst]:.4f} rad off {self.settle_limit_s:.2f} s after the end"
             )
+        return None
 
     def motion_status(self) -> MotionStatus:
         return MotionStatus(self._active is not None, self._outcome)
 
     def cancel(self) -> None:
         if self._active is not None:
-            arm = self._active.arm
-            self._hold_arm(arm, self._measured(arm))
+            for traj in self._active:
+                self._hold_arm(traj.arm, self._measured(traj.arm))
             self._active = None
             self._outcome = MotionOutcome(ExecutionStatus.CANCELLED, "cancelled on request")
 
@@ -345,7 +372,7 @@ class PybulletBackend(RobotBackend):
         if self._active is not None:
             return MotionOutcome(
                 ExecutionStatus.PRECONDITION_FAILURE,
-                f"the {arm} gripper waits for the running {self._active.arm}-arm motion",
+                f"the {arm} gripper waits for the running motion",
             )
         target = float(opening_m)
         self._drive_fingers(arm, target)

@@ -17,7 +17,7 @@ Checks, on every sample:
 - the TCP no faster than the Cartesian speed limit;
 - the two arms' capsules (:data:`~app.robot.kinematics.CAPSULE_RADII_M`) at least the minimum
   distance apart, with the other arm where it is now, or moving along ``concurrent`` at the
-  same time (a bimanual motion; ``concurrent`` must pass the gate on its own too).
+  same time (a bimanual motion; :func:`check_bimanual` checks both of its arms so).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import numpy as np
 
 from app.robot.kinematics import ARMS, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.trajectory import JointTrajectory, joint_motion_limits
+from app.robot.trajectory import BimanualMotion, JointTrajectory, joint_motion_limits
 
 log = logging.getLogger(__name__)
 
@@ -249,6 +249,21 @@ def check_motion(
     if reasons:
         return _refuse(trajectory, reasons)
     return SafetyVerdict(())
+
+
+def check_bimanual(motion: BimanualMotion, kin: YumiKinematics, cfg: RobotConfig) -> SafetyVerdict:
+    """Accept or refuse both arms' motion whole: each arm's trajectory must be that arm's and
+    pass :func:`check_motion` with the other one moving beside it."""
+    reasons: list[str] = []
+    for arm, traj in (("left", motion.left), ("right", motion.right)):
+        if traj.arm != arm:
+            reasons.append(f"bimanual motion: its {arm} trajectory moves the {traj.arm!r} arm")
+    if reasons:
+        return SafetyVerdict(tuple(reasons))
+    for traj, beside in ((motion.left, motion.right), (motion.right, motion.left)):
+        verdict = check_motion(traj, kin, cfg, concurrent=beside)
+        reasons += [f"{traj.arm} arm: {why}" for why in verdict.reasons]
+    return SafetyVerdict(tuple(reasons))
 
 
 def _refuse(trajectory: JointTrajectory, reasons: list[str]) -> SafetyVerdict:

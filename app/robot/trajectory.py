@@ -80,6 +80,25 @@ class JointTrajectory:
 
 
 @dataclass(frozen=True, eq=False)
+class BimanualMotion:
+    """Both arms moving at once, from the same t = 0: ``left`` and ``right`` are each one
+    arm's trajectory; the one that ends first rests at its goal until the other ends. The
+    safety gate checks each against the other moving beside it
+    (:func:`~app.robot.safety_gate.check_bimanual`)."""
+
+    left: JointTrajectory
+    right: JointTrajectory
+
+    @property
+    def duration_s(self) -> float:
+        return max(self.left.duration_s, self.right.duration_s)
+
+    @property
+    def trajectories(self) -> tuple[JointTrajectory, JointTrajectory]:
+        return self.left, self.right
+
+
+@dataclass(frozen=True, eq=False)
 class PlanResult:
     """A planner's outcome: the trajectory, or ``None`` and the reason. ``line_deviation_m``
     is the largest TCP distance from the line, for line moves (``None`` for joint moves or

@@ -2,7 +2,8 @@
 
 **Declutter** (an object hides part of a cable): the objects that hide the most traces go
 first (ties: the larger object). One declutter takes up to ``objects_per_declutter`` objects,
-one per arm, one after the other (the backends run one motion at a time). An object is
+one per arm (the behaviour runs the two at once where the backend and the safety gate allow,
+else one after the other: :mod:`behaviors.declutter`). An object is
 grasped across its short side at its centre and dropped at the free spot of the reachable
 workspace (``drop_margin_m`` inside the box) that lies farthest from every cable, hub and
 other object (and at least ``drop_clearance_widths`` from them), found on the image alone.

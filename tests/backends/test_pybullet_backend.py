@@ -8,14 +8,14 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from app.backends.backend import ExecutionStatus
+from app.backends.backend import ExecutionStatus, MotionOutcome
 from app.backends.camera_projection import CameraTableProjection
 from app.backends.factory import make_backend
 from app.backends.gated_backend import GatedBackend
 from app.backends.pybullet_backend import PybulletBackend
 from app.robot.kinematics import ARMS, CHAIN_ORDER, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.trajectory import JointTrajectory, plan_joint_move
+from app.robot.trajectory import BimanualMotion, JointTrajectory, plan_joint_move
 from app.sim.camera import Camera, load_camera_config
 from app.sim.cell_config import CellConfig, load_cell_config
 from app.sim.pybullet_quiet import p
@@ -138,6 +138,61 @@ def test_a_blocked_arm_ends_in_execution_failure_and_holds(
     sim.step(0.5)
     np.testing.assert_allclose(sim.joint_state()["right"], held, atol=0.01)
     assert _tcp(world, "right")[2] > here[2] - 0.03
+
+
+def test_a_bimanual_motion_moves_both_arms_at_once(
+    sim: PybulletBackend, kin: YumiKinematics, cfg: RobotConfig
+) -> None:
+    """Both arms track their trajectories in the same physics steps; the motion ends when the
+    longer one has arrived, the shorter one resting at its goal meanwhile."""
+    left = _move(kin, cfg, "left", kin.arm_joints("left") + [0.3, -0.2, 0.2, 0.2, 0.3, -0.3, 0.4])
+    right = _move(kin, cfg, "right", kin.arm_joints("right") + [-0.1, 0.0, 0.0, 0.1, 0, 0, -0.1])
+    assert right.duration_s < left.duration_s
+    assert sim.start_bimanual(BimanualMotion(left, right)).ok
+    assert sim.start_motion(left).status is ExecutionStatus.PRECONDITION_FAILURE
+    sim.step(0.5 * right.duration_s)
+    moved = {arm: np.abs(sim.joint_state()[arm] - kin.arm_joints(arm)).max() for arm in ARMS}
+    assert moved["left"] > 0.05 and moved["right"] > 0.02
+    sim.step(right.duration_s)
+    assert sim.motion_status().running
+    np.testing.assert_allclose(sim.joint_state()["right"], right.goal, atol=0.01)
+    while sim.motion_status().running:
+        sim.step(0.02)
+    assert sim.motion_status().outcome == MotionOutcome.success()
+    assert sim.now_s() >= left.duration_s
+    for arm, traj in (("left", left), ("right", right)):
+        np.testing.assert_allclose(sim.joint_state()[arm], traj.goal, atol=sim.goal_tolerance_rad)
+
+
+def test_one_blocked_arm_fails_a_bimanual_motion_and_both_hold(
+    sim: PybulletBackend, world: SimWorld, kin: YumiKinematics, cfg: RobotConfig
+) -> None:
+    here = kin.tcp_pose("right").position
+    half = [0.06, 0.06, 0.04]
+    p.createMultiBody(
+        0.0,
+        p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=world.client),
+        -1,
+        [here[0], here[1], here[2] - 0.02 - half[2]],
+        physicsClientId=world.client,
+    )
+    below = kin.solve_ik("right", [here[0], here[1], 0.21], np.pi)
+    assert below.q is not None
+    down = _move(kin, cfg, "right", below.q)
+    goal = kin.arm_joints("left")
+    goal[0] += 1.0
+    left = _move(kin, cfg, "left", goal)
+    assert sim.start_bimanual(BimanualMotion(left, down)).ok
+    while sim.motion_status().running:
+        sim.step(0.02)
+    outcome = sim.motion_status().outcome
+    assert outcome is not None and outcome.status is ExecutionStatus.EXECUTION_FAILURE
+    assert "the right arm is blocked" in outcome.message
+    held = sim.joint_state()
+    assert abs(held["left"][0] - goal[0]) > 0.1  # stopped on its way
+    sim.step(0.5)
+    for arm in ARMS:
+        np.testing.assert_allclose(sim.joint_state()[arm], held[arm], atol=0.01)
 
 
 def test_cancel_holds_the_pose(sim: PybulletBackend, kin: YumiKinematics, cfg: RobotConfig) -> None:

@@ -152,6 +152,41 @@ def test_declutter_picks_the_object_and_records_it(board, handles, fake, trace_c
     assert board.get(keys.MEMORY).count(Primitive.DECLUTTER) == 1
 
 
+def _with_two_boxes(image):
+    """Two boxes on the cables, 320 px apart across the image."""
+    out = image.copy()
+    cv2.rectangle(out, (380, 130), (420, 170), (200, 150, 140), -1)
+    cv2.rectangle(out, (700, 215), (740, 255), (140, 170, 200), -1)
+    return out
+
+
+@pytest.mark.parametrize("both_at_once", [True, False])
+def test_declutter_takes_two_objects_far_apart_with_both_arms_at_once(
+    board, handles, fake, trace_cfg, steep_scene, both_at_once
+):
+    """On a backend that moves both arms together the two picks run as one bimanual plan;
+    on one that cannot, one after the other. The image spans the table's middle here (0.7 mm
+    a pixel, the boxes 11 cm either side of the robot's midline), so each arm has its own."""
+    handles["projection"] = AffineProjection(0.0007, (0.55, 560 * 0.0007))
+    fake.supports_bimanual = both_at_once
+    result = _perceived(board, _with_two_boxes(steep_scene), trace_cfg)
+    occluding = tuple(o for o in result.objects if o.occludes)
+    assert len(occluding) == 2
+    board.set(keys.OCCLUDING, occluding)
+    declutter = _ready(Declutter(trace_cfg.tree, trace_cfg.robot), handles)
+    assert _run(declutter, fake) is Status.SUCCESS
+    action = board.get(keys.ACTION)
+    assert action.primitive is Primitive.DECLUTTER and action.outcome.ok, action.outcome
+    assert sorted({c[0] for c in fake.gripper_commands}) == ["left", "right"]
+    assert board.get(keys.MEMORY).count(Primitive.DECLUTTER) == 2
+    if both_at_once:
+        assert action.arm == "both" and "at the same time by the" in action.why
+        assert len(fake.bimanual_motions) >= 4 and fake.motions == []
+    else:
+        assert action.arm in ARMS and fake.bimanual_motions == []
+        assert {m.arm for m in fake.motions} == set(ARMS)
+
+
 def test_classify_chooses_a_planned_push_or_fails(
     board, handles, trace_cfg, steep_scene, shallow_scene
 ):

@@ -10,8 +10,13 @@ import pytest
 
 from app.robot.kinematics import YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.safety_gate import SafetyVerdict, check_motion
-from app.robot.trajectory import JointTrajectory, plan_joint_move, plan_line_move
+from app.robot.safety_gate import SafetyVerdict, check_bimanual, check_motion
+from app.robot.trajectory import (
+    BimanualMotion,
+    JointTrajectory,
+    plan_joint_move,
+    plan_line_move,
+)
 
 JOINT_6 = 6  # chain index of joint 6: it turns the gripper about the TCP's own axis
 
@@ -169,6 +174,31 @@ def test_concurrent_motions_collide_where_each_alone_would_not(
     refused_for(check_motion(right, kin, cfg, concurrent=left), "arm collision")
     refused_for(check_motion(left, kin, cfg, concurrent=right), "arm collision")
     refused_for(check_motion(left, kin, cfg, concurrent=left), "concurrent motion: it moves")
+
+
+def test_a_bimanual_motion_is_checked_whole(kin: YumiKinematics, cfg: RobotConfig) -> None:
+    """Apart, both arms pass; converging, each is refused against the other moving; a side
+    holding the wrong arm's trajectory, or one arm's fault, refuses the whole."""
+    apart = BimanualMotion(
+        planned(plan_line_move(kin, "left", (0.40, 0.25, 0.30), cfg)),
+        planned(plan_line_move(kin, "right", (0.40, -0.25, 0.30), cfg)),
+    )
+    assert check_bimanual(apart, kin, cfg).ok
+    left = planned(plan_line_move(kin, "left", (0.35, 0.03, 0.30), cfg))
+    right = planned(plan_line_move(kin, "right", (0.35, -0.02, 0.30), cfg))
+    verdict = check_bimanual(BimanualMotion(left, right), kin, cfg)
+    assert not verdict.ok
+    assert any(r.startswith("left arm: arm collision") for r in verdict.reasons)
+    assert any(r.startswith("right arm: arm collision") for r in verdict.reasons)
+    swapped = check_bimanual(BimanualMotion(apart.right, apart.left), kin, cfg)
+    assert not swapped.ok and "its left trajectory moves the 'right' arm" in swapped.reasons[0]
+    low = cfg.free_floor_z_m - 0.01
+    under = planned(plan_line_move(kin, "right", (0.35, -0.20, low), cfg, contact=True))
+    # alone the right arm's dip under the free-move floor is refused, so the pair is too
+    verdict = check_bimanual(
+        BimanualMotion(apart.left, dataclasses.replace(under, contact=False)), kin, cfg
+    )
+    assert len(verdict.reasons) == 1 and verdict.reasons[0].startswith("right arm: floor")
 
 
 def test_start_away_from_the_current_joints(kin: YumiKinematics, cfg: RobotConfig) -> None:

@@ -22,14 +22,21 @@ SCALE_M = 0.0005
 
 
 class AffineProjection:
-    """A camera looking straight down: pixel (0, 0) at world (0.55, 0.45), image x to world
-    -y and image y to world -x, 0.5 mm a pixel."""
+    """A camera looking straight down: pixel (0, 0) at world ``origin`` (by default
+    (0.55, 0.45)), image x to world -y and image y to world -x, ``scale_m`` a pixel (by
+    default 0.5 mm)."""
+
+    def __init__(
+        self, scale_m: float = SCALE_M, origin: tuple[float, float] = (0.55, 0.45)
+    ) -> None:
+        self.scale_m = scale_m
+        self.x0, self.y0 = origin
 
     def pixel_to_table(self, xy: Sequence[float]) -> tuple[float, float]:
-        return 0.55 - SCALE_M * float(xy[1]), 0.45 - SCALE_M * float(xy[0])
+        return self.x0 - self.scale_m * float(xy[1]), self.y0 - self.scale_m * float(xy[0])
 
     def table_to_pixel(self, x: float, y: float) -> tuple[float, float]:
-        return (0.45 - y) / SCALE_M, (0.55 - x) / SCALE_M
+        return (self.y0 - y) / self.scale_m, (self.x0 - x) / self.scale_m
 
 
 @pytest.fixture

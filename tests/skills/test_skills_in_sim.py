@@ -1,7 +1,7 @@
 """The skills in the simulated cell (pybullet DIRECT), through the gated pybullet backend, on
 small hand-made scenes: a push parts two touching cables, a dilation spreads a cluster, a
-pick-and-place carries a box to its drop point; the cables stay whole, on the table and in
-their hubs; the gripper's fingers touch cables."""
+pick-and-place carries a box to its drop point (and two at once, one per arm); the cables stay
+whole, on the table and in their hubs; the gripper's fingers touch cables."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ from app.sim.camera import Camera, load_camera_config
 from app.sim.cell_config import CellConfig, load_cell_config
 from app.sim.pybullet_quiet import p
 from app.sim.world import Hub, ObjectSpec, SimWorld, smooth_centreline
+from skills.bimanual import run_together
 from skills.cluster_dilation import ClusterDilation
 from skills.divergence_push import DivergencePush
 from skills.pick_and_place import PickAndPlace
@@ -291,4 +292,45 @@ def test_pick_and_place_carries_a_box_to_the_drop_point(cluster: Cell, cell: Cel
     assert np.linalg.norm(final[:2] - drop) < 0.01, final
     assert np.linalg.norm(final[:2] - start[:2]) > 0.2
     assert final[2] == pytest.approx(cell.table.surface_z_m + height / 2, abs=0.003)  # lying flat
+    _assert_cables_sound(world, ends)
+
+
+def test_both_arms_carry_a_box_each_at_once(cluster: Cell, cell: CellConfig) -> None:
+    """Two boxes either side of the cables, one per arm, picked and placed together: both
+    reach their drop points, in less simulated time (the six gripper commands included, one
+    after the other) than the two picks' arm motions alone would take in turn, and the
+    cables stay sound."""
+    world, kin, cfg = cluster.world, cluster.kin, cluster.cfg
+    height = 0.025
+    boxes = {
+        "right": (
+            ObjectSpec("box", 0.30, -0.13, 0.3, (0.04, 0.03), height, (0.8, 0.5, 0.5)),
+            np.array([0.22, -0.35]),
+        ),
+        "left": (
+            ObjectSpec("box", 0.30, 0.25, -0.2, (0.04, 0.03), height, (0.5, 0.6, 0.8)),
+            np.array([0.22, 0.35]),
+        ),
+    }
+    bodies = {arm: world.drop_object(spec) for arm, (spec, _) in boxes.items()}
+    world.settle()
+    ends = _all_ends(world)
+    pick = PickAndPlace(kin, cfg)
+    plans = {}
+    for arm, (spec, drop) in boxes.items():
+        start, _ = world.object_pose(bodies[arm])
+        plans[arm] = pick.plan(start[:2], spec.yaw_rad + np.pi / 2, height, drop, arm=arm)
+        assert plans[arm].ok, plans[arm].outcome.message
+    plan = run_together(plans["left"], plans["right"], kin, cfg)
+    assert plan.ok, plan.outcome.message
+    t0 = world.sim_time_s
+    outcome = execute_plan(cluster.backend, plan)
+    assert outcome.ok, outcome.message
+    elapsed = world.sim_time_s - t0
+    in_turn = sum(traj.duration_s for p_ in plans.values() for traj in p_.trajectories)
+    assert elapsed < in_turn, (elapsed, in_turn)
+    world.step(0.5)
+    for arm, (_, drop) in boxes.items():
+        final, _ = world.object_pose(bodies[arm])
+        assert np.linalg.norm(final[:2] - drop) < 0.01, (arm, final)
     _assert_cables_sound(world, ends)
