@@ -9,7 +9,14 @@ onto the table and plans, for the arm of its choice:
 4. turn the wrist half a turn one way and back: joint moves of the last joint (joint 6),
    whose axis passes through the TCP, so the fingertips turn on the spot at the push height;
    the way with more room to the joint's limits is taken;
-5. close the gripper; a straight line up to the approach height; a joint move home.
+5. a straight line up to the approach height with the fingers still open, then close the
+   gripper there, above the cables; a joint move home.
+
+Step 5 lifts before it closes, where the paper closes first: fingers closing among the
+cables pinch the ones between them and lift them with the gripper. Measured in the simulated
+cell (``python run.py bench --tiers 4 --per-tier 3 --clutter none``, seeds 4000-4002), the
+final percent correct went from 43.7 +- 3.4 with close-then-lift to 60.6 +- 9.8 with
+lift-then-close, each of the three episodes ending higher.
 """
 
 from __future__ import annotations
@@ -71,8 +78,8 @@ class ClusterDilation:
             turned[WRIST_JOINT] += self.turn_rad if room_up >= room_down else -self.turn_rad
             b.joint_move(turned, "turn the wrist", contact=True)
             b.joint_move(down, "turn the wrist back", contact=True)
+            b.line_move([*point, self.approach_z_m], "lift with the fingers open", contact=True)
             b.gripper(0.0)
-            b.line_move([*point, self.approach_z_m], "lift", contact=True)
             b.joint_move(self.kin.nominal(b.arm), "home")
 
         return plan_with_preferred_arm(self.kin, self.cfg, self.name, point, _YAWS, build, arm)

@@ -1,4 +1,5 @@
-"""Cluster Dilation: down at p*, open, half a turn and back at push height, close, lift, home."""
+"""Cluster Dilation: down at p*, open, half a turn and back at push height, lift with the fingers
+open, close above the cables, home."""
 
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ def test_dilation_turns_the_open_gripper_at_push_height(
     assert_chained_and_gated(plan, kin, cfg)
     assert plan.arm == arm
     kinds = ["g" if isinstance(s, GripperCommand) else "m" for s in plan.steps]
-    assert kinds == ["g", "m", "m", "g", "m", "m", "g", "m", "m"]
+    # the gripper closes only once it is up, above the cables: it pinches none
+    assert kinds == ["g", "m", "m", "g", "m", "m", "m", "g", "m"]
     grippers = [s.opening_m for s in plan.steps if isinstance(s, GripperCommand)]
     assert grippers == [0.0, 0.025, 0.0]
     _, down, turn, back, lift, _ = plan.trajectories
