@@ -6,7 +6,8 @@ still), and lines them up: their gripper commands split each sequence into phase
 k-th motion of a phase of one arm runs together with the k-th motion of the same phase of the
 other (a :class:`~app.robot.trajectory.BimanualMotion`); a motion with no partner runs alone,
 the other arm waiting at the end of its previous one. The two sequences must have the same
-number of gripper commands, which both arms then give at the same point.
+number of gripper commands; both grippers then move together at each of those points (a
+:class:`~skills.sequence.GripperPair`).
 
 Every motion of the result is checked again by the gate from the state both arms will have
 reached by then: a bimanual one with each arm against the other moving
@@ -24,7 +25,14 @@ from app.robot.kinematics import YumiKinematics
 from app.robot.robot_config import RobotConfig
 from app.robot.safety_gate import check_bimanual, check_motion
 from app.robot.trajectory import BimanualMotion, JointTrajectory
-from skills.sequence import BOTH_ARMS, GripperCommand, SkillOutcome, SkillPlan, Step
+from skills.sequence import (
+    BOTH_ARMS,
+    GripperCommand,
+    GripperPair,
+    SkillOutcome,
+    SkillPlan,
+    Step,
+)
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +69,7 @@ def _line_up(left: SkillPlan, right: SkillPlan) -> list[Step]:
             else:
                 steps.append(ours[i] if i < len(ours) else theirs[i])
         if k < len(left_grippers):
-            steps += [left_grippers[k], right_grippers[k]]
+            steps.append(GripperPair(left_grippers[k], right_grippers[k]))
     return steps
 
 
@@ -71,7 +79,7 @@ def _gate(steps: list[Step], kin: YumiKinematics, cfg: RobotConfig) -> list[str]
     saved = {arm: kin.arm_joints(arm) for arm in ("left", "right")}
     try:
         for n, step in enumerate(steps, start=1):
-            if isinstance(step, GripperCommand):
+            if isinstance(step, GripperPair):
                 continue
             if isinstance(step, BimanualMotion):
                 verdict = check_bimanual(step, kin, cfg)

@@ -12,7 +12,7 @@ in the kinematics (restored afterwards) and the other arm where it is now.
 
 A plan may also move both arms at once (:mod:`skills.bimanual` lines two arms' plans up into
 one): its steps are then :class:`~app.robot.trajectory.BimanualMotion` values, or single-arm
-trajectories while the other arm waits, and gripper commands.
+trajectories while the other arm waits, and :class:`GripperPair` commands.
 
 :class:`SequenceRunner` sends a plan's steps one by one through a backend without blocking:
 each :meth:`SequenceRunner.tick` starts the next step once the previous motion has ended and
@@ -55,8 +55,17 @@ class GripperCommand:
     opening_m: float
 
 
-#: One step of a skill: an arm motion, both arms' motion at once, or a gripper command.
-Step = JointTrajectory | BimanualMotion | GripperCommand
+@dataclass(frozen=True)
+class GripperPair:
+    """Both arms' finger openings set at once (a step of a plan that moves both arms)."""
+
+    left: GripperCommand
+    right: GripperCommand
+
+
+#: One step of a skill: an arm motion, both arms' motion at once, or a gripper command (or
+#: both grippers' at once).
+Step = JointTrajectory | BimanualMotion | GripperCommand | GripperPair
 
 #: :attr:`SkillPlan.arm` of a plan that moves both arms.
 BOTH_ARMS = "both"
@@ -215,6 +224,10 @@ class SequenceRunner:
             self._next += 1
             if isinstance(step, GripperCommand):
                 result = self.backend.set_gripper(step.arm, step.opening_m)
+            elif isinstance(step, GripperPair):
+                result = self.backend.set_grippers(
+                    {"left": step.left.opening_m, "right": step.right.opening_m}
+                )
             elif isinstance(step, BimanualMotion):
                 result = self.backend.start_bimanual(step)
                 self._waiting = result.ok

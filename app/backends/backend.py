@@ -31,6 +31,7 @@ from __future__ import annotations
 import enum
 import logging
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -154,6 +155,16 @@ class RobotBackend(ABC):
     @abstractmethod
     def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
         """Move the arm's fingers to ``opening_m`` per finger and wait until they are there."""
+
+    def set_grippers(self, openings: Mapping[str, float]) -> MotionOutcome:
+        """Move several arms' fingers (``{arm: opening_m}``) and wait until all are there;
+        the first failure ends it. Here one arm after the other; a backend that can move
+        both grippers at once does so."""
+        for arm, opening_m in openings.items():
+            outcome = self.set_gripper(arm, opening_m)
+            if not outcome.ok:
+                return outcome
+        return MotionOutcome.success()
 
     @abstractmethod
     def joint_state(self) -> dict[str, np.ndarray]:

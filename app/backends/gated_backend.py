@@ -13,6 +13,7 @@ as PRECONDITION_FAILURE.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -97,20 +98,21 @@ class GatedBackend(RobotBackend):
         self.inner.cancel()
 
     def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
-        if arm not in ARMS:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE,
-                f"unknown arm {arm!r} (the arms are {', '.join(ARMS)})",
-            )
-        lo, hi = FINGER_RANGE_M
-        if not np.isfinite(opening_m) or not lo <= opening_m <= hi:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE,
-                f"{arm} gripper: finger opening {opening_m} m outside [{lo}, {hi}] m",
-            )
+        if (refusal := _gripper_refusal(arm, opening_m)) is not None:
+            return refusal
         outcome = self.inner.set_gripper(arm, opening_m)
         if outcome.ok:
             self.kin.set_gripper_opening(arm, opening_m)
+        return outcome
+
+    def set_grippers(self, openings: Mapping[str, float]) -> MotionOutcome:
+        for arm, opening_m in openings.items():
+            if (refusal := _gripper_refusal(arm, opening_m)) is not None:
+                return refusal
+        outcome = self.inner.set_grippers(openings)
+        if outcome.ok:
+            for arm, opening_m in openings.items():
+                self.kin.set_gripper_opening(arm, opening_m)
         return outcome
 
     def joint_state(self) -> dict[str, np.ndarray]:
@@ -130,3 +132,20 @@ class GatedBackend(RobotBackend):
 
     def close(self) -> None:
         self.inner.close()
+
+
+def _gripper_refusal(arm: str, opening_m: float) -> MotionOutcome | None:
+    """Why a gripper command cannot be sent (an unknown arm, an opening outside the fingers'
+    travel), or None."""
+    if arm not in ARMS:
+        return MotionOutcome(
+            ExecutionStatus.PRECONDITION_FAILURE,
+            f"unknown arm {arm!r} (the arms are {', '.join(ARMS)})",
+        )
+    lo, hi = FINGER_RANGE_M
+    if not np.isfinite(opening_m) or not lo <= opening_m <= hi:
+        return MotionOutcome(
+            ExecutionStatus.PRECONDITION_FAILURE,
+            f"{arm} gripper: finger opening {opening_m} m outside [{lo}, {hi}] m",
+        )
+    return None

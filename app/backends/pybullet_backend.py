@@ -366,36 +366,50 @@ class PybulletBackend(RobotBackend):
             self._outcome = MotionOutcome(ExecutionStatus.CANCELLED, "cancelled on request")
 
     def set_gripper(self, arm: str, opening_m: float) -> MotionOutcome:
+        return self.set_grippers({arm: opening_m})
+
+    def set_grippers(self, openings: Mapping[str, float]) -> MotionOutcome:
+        """Both grippers (or one) at once, in the same physics steps: each is done when its
+        fingers reach the opening or stall on something they hold."""
         self._check_open()
-        if arm not in ARMS:
-            return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {arm!r}")
+        for arm in openings:
+            if arm not in ARMS:
+                return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {arm!r}")
         if self._active is not None:
             return MotionOutcome(
                 ExecutionStatus.PRECONDITION_FAILURE,
-                f"the {arm} gripper waits for the running motion",
+                f"the {' and '.join(openings)} gripper waits for the running motion",
             )
-        target = float(opening_m)
-        self._drive_fingers(arm, target)
+        targets = {arm: float(opening) for arm, opening in openings.items()}
+        for arm, target in targets.items():
+            self._drive_fingers(arm, target)
         window = max(1, round(_STALL_WINDOW_S / self._dt))
-        history = [self._finger_positions(arm)]
+        history = {arm: [self._finger_positions(arm)] for arm in targets}
+        pending = set(targets)
         t0 = self.now_s()
-        while self.now_s() - t0 < self.gripper_timeout_s:
+        while pending and self.now_s() - t0 < self.gripper_timeout_s:
             self._physics_step()
-            fingers = self._finger_positions(arm)
-            history.append(fingers)
-            if np.all(np.abs(fingers - target) <= self.gripper_tolerance_m):
-                return MotionOutcome.success()
-            if len(history) > window and np.all(
-                np.abs(fingers - history[-1 - window]) < _STALL_MOVE_M
-            ):
-                log.debug("%s gripper stopped at %s m (holding something)", arm, fingers)
-                if target < fingers.mean():
-                    self._grip(arm)
-                return MotionOutcome.success()
-        return MotionOutcome(
-            ExecutionStatus.EXECUTION_FAILURE,
-            f"the {arm} gripper did not reach {target:.4f} m within {self.gripper_timeout_s} s",
-        )
+            for arm in sorted(pending):
+                target = targets[arm]
+                fingers = self._finger_positions(arm)
+                history[arm].append(fingers)
+                if np.all(np.abs(fingers - target) <= self.gripper_tolerance_m):
+                    pending.discard(arm)
+                elif len(history[arm]) > window and np.all(
+                    np.abs(fingers - history[arm][-1 - window]) < _STALL_MOVE_M
+                ):
+                    log.debug("%s gripper stopped at %s m (holding something)", arm, fingers)
+                    if target < fingers.mean():
+                        self._grip(arm)
+                    pending.discard(arm)
+        if pending:
+            arm = sorted(pending)[0]
+            return MotionOutcome(
+                ExecutionStatus.EXECUTION_FAILURE,
+                f"the {arm} gripper did not reach {targets[arm]:.4f} m within "
+                f"{self.gripper_timeout_s} s",
+            )
+        return MotionOutcome.success()
 
     def joint_state(self) -> dict[str, np.ndarray]:
         self._check_open()

@@ -128,6 +128,9 @@ def test_bad_gripper_command_is_refused(
     arm: str, opening: float, gated: GatedBackend, fake: FakeBackend
 ) -> None:
     assert gated.set_gripper(arm, opening).status is ExecutionStatus.PRECONDITION_FAILURE
+    # with a good command beside it, neither is sent
+    both = gated.set_grippers({"right": 0.01, arm: opening})
+    assert both.status is ExecutionStatus.PRECONDITION_FAILURE
     assert fake.gripper_commands == []
 
 
@@ -137,3 +140,6 @@ def test_gripper_command_passes(
     assert gated.set_gripper("left", 0.025).ok
     assert fake.gripper_commands == [("left", 0.025)]
     assert kin.gripper_opening("left") == pytest.approx(0.025)
+    assert gated.set_grippers({"left": 0.0, "right": 0.01}).ok
+    assert fake.gripper_commands[1:] == [("left", 0.0), ("right", 0.01)]
+    assert kin.gripper_opening("right") == pytest.approx(0.01)

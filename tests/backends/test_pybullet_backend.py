@@ -232,6 +232,22 @@ def test_set_gripper_drives_both_fingers(sim: PybulletBackend, world: SimWorld) 
     assert sim.gripper_state()["right"] == pytest.approx(0.0, abs=1e-3)
 
 
+def test_set_grippers_moves_both_grippers_in_the_time_of_one(sim: PybulletBackend) -> None:
+    t0 = sim.now_s()
+    assert sim.set_gripper("left", 0.02).ok
+    one = sim.now_s() - t0
+    t0 = sim.now_s()
+    outcome = sim.set_grippers({"left": 0.0, "right": 0.02})
+    both = sim.now_s() - t0
+    assert outcome.ok, outcome.message
+    assert sim.gripper_state()["left"] == pytest.approx(0.0, abs=1e-3)
+    assert sim.gripper_state()["right"] == pytest.approx(0.02, abs=1e-3)
+    assert both < 1.2 * one, (one, both)
+    refused = sim.set_grippers({"left": 0.01, "middle": 0.01})
+    assert refused.status is ExecutionStatus.PRECONDITION_FAILURE
+    assert sim.gripper_state()["left"] == pytest.approx(0.0, abs=1e-3)  # nothing moved
+
+
 def test_fingers_closing_on_an_off_centre_object_stay_mirrored_and_hold_it(
     sim: PybulletBackend, world: SimWorld
 ) -> None:

@@ -13,7 +13,7 @@ from app.robot.safety_gate import check_bimanual, check_motion
 from app.robot.trajectory import BimanualMotion, JointTrajectory
 from skills.bimanual import run_together
 from skills.pick_and_place import PickAndPlace
-from skills.sequence import BOTH_ARMS, GripperCommand, SkillPlan, execute_plan
+from skills.sequence import BOTH_ARMS, GripperPair, SkillPlan, execute_plan
 
 HEIGHT_M = 0.04
 
@@ -43,12 +43,11 @@ def test_two_picks_far_apart_run_together_and_checked(
     for arm, alone in (("left", left), ("right", right)):
         ours = [t for t in plan.trajectories if t.arm == arm]
         assert ours == list(alone.trajectories)
-        grippers = [
-            s.opening_m for s in plan.steps if isinstance(s, GripperCommand) and s.arm == arm
-        ]
+        grippers = [getattr(s, arm).opening_m for s in plan.steps if isinstance(s, GripperPair)]
         assert grippers == [0.025, 0.0, 0.025]
-    kinds = ["G" if isinstance(s, GripperCommand) else "M" for s in plan.steps]
-    assert "".join(kinds) == "GG" + "MM" + "GG" + "MM" + "GG" + "M"
+    # both grippers move together, between the pairs of motions
+    kinds = ["G" if isinstance(s, GripperPair) else "M" for s in plan.steps]
+    assert "".join(kinds) == "G" + "MM" + "G" + "MM" + "G" + "M"
     # every pair passes the gate from where the pairs before it left the arms
     saved = {arm: kin.arm_joints(arm) for arm in ARMS}
     for motion in together:
