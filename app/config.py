@@ -205,6 +205,13 @@ class PlanConfig:
     dilation_search_radius_widths: float = bounded(
         1.0, 100.0, "the gripper goes down within this distance of the cluster point"
     )
+    hub_clearance_widths: float = bounded(
+        0.0,
+        50.0,
+        "a dilation's p* keeps this far from every hub and connector plug: the open fingers' "
+        "reach (25 mm, about 6 widths of a 4 mm cable), so that turning they neither hit a "
+        "hub nor shove cables onto its plugs (pushes keep d_safe from them)",
+    )
 
 
 @dataclass(frozen=True)

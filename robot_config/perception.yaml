@@ -132,6 +132,10 @@ plans:
   dilation_window_widths: 16.0
   # the gripper goes down within this distance of the cluster point [1..100]
   dilation_search_radius_widths: 8.0
+  # a dilation's p* keeps this far from every hub and connector plug: the open fingers' reach
+  # (25 mm, about 6 widths of a 4 mm cable), so that turning they neither hit a hub nor
+  # shove cables onto its plugs (pushes keep d_safe from them) [0..50]
+  hub_clearance_widths: 7.0
 
 objects:
   # objects are looked for on a copy shrunk by a whole factor, to cables about this wide

@@ -18,7 +18,8 @@ A planner that finds no safe motion returns :class:`NoPlan` with a one-line reas
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -26,6 +27,7 @@ from skimage.filters import frangi
 
 from app.config import PlanConfig
 from app.perception.segmentation import CableMask
+from app.perception.types import Connector, Hub
 
 # The Frangi grid step is the smallest filter scale over this (never finer than the working grid).
 _GRID_PER_SIGMA = 1.5
@@ -73,6 +75,21 @@ class CableDistance:
     scale: float  # working pixels per image pixel
     width_work: float  # cable width in working pixels (0 when there is no cable)
     image_size: tuple[int, int]  # (width, height) of the image, pixels
+    # H_w x W_w float32: distance to the nearest hub or hub connector's plug, image pixels
+    # (None: no hub in the picture)
+    hub_dist: np.ndarray | None = None
+
+    def hub_distance(self, xy: np.ndarray) -> np.ndarray:
+        """For each point (N, 2) in image pixels: its distance to the nearest hub or plug
+        (nearest grid value; +inf when there is no hub)."""
+        p = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        if self.hub_dist is None:
+            return np.full(len(p), np.inf)
+        h, w = self.hub_dist.shape
+        work = np.rint(self.to_work(p)).astype(np.intp)
+        x = np.clip(work[:, 0], 0, w - 1)
+        y = np.clip(work[:, 1], 0, h - 1)
+        return self.hub_dist[y, x].astype(np.float64)
 
     @property
     def is_empty(self) -> bool:
@@ -177,6 +194,31 @@ def cable_distance(seg: CableMask, image_size: tuple[int, int]) -> CableDistance
     dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     dist /= np.float32(seg.scale)
     return CableDistance(dist, seg.scale, seg.width_work, image_size)
+
+
+def with_hub_distance(
+    cdt: CableDistance, hubs: Sequence[Hub], connectors: Sequence[Connector]
+) -> CableDistance:
+    """``cdt`` with the distance to the hubs and their connectors' plugs (from where a cable
+    enters its hub to where it leaves the plug), which the plans keep the gripper away from.
+    Unchanged when there is no hub."""
+    if not hubs:
+        return cdt
+    h, w = cdt.dist.shape
+    solid = np.zeros((h, w), np.uint8)
+    for hub in hubs:
+        corners = np.rint(cdt.to_work(hub.corners)).astype(np.int32)
+        cv2.fillPoly(solid, [corners.reshape(-1, 1, 2)], 1)
+    for c in connectors:
+        if c.hub is None:
+            continue
+        a = np.rint(cdt.to_work(np.asarray(c.xy))).astype(int)
+        b = np.rint(cdt.to_work(np.asarray(c.exit_xy if c.exit_xy is not None else c.xy)))
+        cv2.line(solid, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 1, 1)
+    if not solid.any():
+        return cdt
+    away = cv2.distanceTransform((solid == 0).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return replace(cdt, hub_dist=away / np.float32(cdt.scale))
 
 
 def _vesselness(dist: np.ndarray, sigmas_work: np.ndarray) -> np.ndarray:

@@ -8,7 +8,9 @@ around the cluster rather than a gap inside it. A region that meets the window's
 more than a few cable widths runs on beyond it: it is bare table too, whatever its area inside
 the window (the window only cuts it). Of the regions that reach within
 ``dilation_search_radius_widths`` of d, the largest is taken, and the gripper goes down at
-p* = argmax D_c over its part within that radius. How far the gripper then opens and turns is
+p* = argmax D_c over its part within that radius. The zone within ``hub_clearance_widths`` of a
+hub or its plugs (the open fingers' reach) is never open space: fingers turning there would
+hit the hub or shove cables onto its plugs. How far the gripper then opens and turns is
 the skill's business; the plan carries the clearance it has at p*.
 """
 
@@ -65,6 +67,15 @@ def plan_dilation(
     border = np.minimum.outer(np.minimum(gy, h - 1 - gy), np.minimum(gx, w - 1 - gx))
     reach = np.hypot(gy[:, None] - d[1], gx[None, :] - d[0])
     open_ = (dist > tau_o) & (border > tau_o) & (reach <= window)
+    if cdt.hub_dist is not None:
+        allowed = cdt.hub_dist[y0:y1, x0:x1] >= cfg.hub_clearance_widths * width_px
+        if not np.any(open_ & allowed & (reach <= search)) and np.any(open_ & (reach <= search)):
+            return NoPlan(
+                f"the open space within {search:.0f} px of the cluster is too near a hub: the "
+                "open fingers would reach it",
+                xy,
+            )
+        open_ &= allowed
     n, labels, stats, _ = cv2.connectedComponentsWithStats(open_.astype(np.uint8), connectivity=8)
     near = reach <= search
     reaches = np.bincount(labels[near], minlength=n) > 0

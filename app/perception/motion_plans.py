@@ -3,7 +3,10 @@
 A tangential crossing gets a Divergence Push (:mod:`app.perception.push_plan`), a cable
 cluster a Cluster Dilation (:mod:`app.perception.dilation_plan`); either may be a
 :class:`NoPlan` with its reason. The Cable Distance Transform they share is computed once per
-image with :func:`app.perception.cable_distance.cable_distance`.
+image with :func:`app.perception.cable_distance.cable_distance`, with the distance to the hubs
+and their plugs (:func:`~app.perception.cable_distance.with_hub_distance`): a dilation's p*
+keeps ``hub_clearance_widths`` from them (the open fingers' reach), and a push whose path
+comes within d_safe (the gripper's width) of them is refused.
 """
 
 from __future__ import annotations
@@ -36,4 +39,12 @@ def plan_for(
     i, j = point.traces
     if not (0 <= i < len(traces) and 0 <= j < len(traces)):
         return NoPlan(f"the point names traces {i} and {j}, of {len(traces)}", point.xy)
-    return plan_push(point.xy, traces[i].path, traces[j].path, cdt, width_px, cfg)
+    plan = plan_push(point.xy, traces[i].path, traces[j].path, cdt, width_px, cfg)
+    d_safe = cfg.gripper_clearance_widths * width_px
+    if isinstance(plan, PushPlan) and float(cdt.hub_distance(plan.path).min()) < d_safe:
+        return NoPlan(
+            f"the push passes within {d_safe:.0f} px (the gripper's width) of a hub or its "
+            "plugs: the gripper would hit the hub or shove cables onto the plugs",
+            point.xy,
+        )
+    return plan

@@ -16,7 +16,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import PerceptionConfig
-from app.perception.cable_distance import CableDistance, NoPlan, cable_distance
+from app.perception.cable_distance import (
+    CableDistance,
+    NoPlan,
+    cable_distance,
+    with_hub_distance,
+)
 from app.perception.connectors import (
     arrival_labels,
     connectors_from_points,
@@ -152,7 +157,9 @@ def perceive(
         divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
     t5 = time.perf_counter()
     h, w = rgb.shape[:2]
-    cdt = cable_distance(seg, (w, h)) if divergence else None
+    cdt = None
+    if divergence:
+        cdt = with_hub_distance(cable_distance(seg, (w, h)), hubs, connectors)
     plans = tuple(plan_for(d, traces, cdt, seg.cable_width_px, cfg.plans) for d in divergence)
     for d, plan in zip(divergence, plans, strict=True):
         if isinstance(plan, NoPlan):

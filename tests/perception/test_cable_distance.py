@@ -1,5 +1,6 @@
 """The Cable Distance Transform and its ridges: distances in image pixels that agree with an
-independent exact distance transform, ridges midway between cables, and empty masks."""
+independent exact distance transform, ridges midway between cables, and empty masks; the
+hubs' keep-out zone."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from app.perception.cable_distance import cable_distance
+from app.perception.cable_distance import cable_distance, with_hub_distance
 from app.perception.segmentation import segment_cables
+from app.perception.types import Connector, Hub
 from app.scenes.synthetic import render_paths
 from tests.perception.conftest import spec
 
@@ -109,3 +111,20 @@ def test_a_window_off_the_image_is_empty(cfg):
     assert window.mask.size == 0 and len(window.points()) == 0
     corner = cdt.ridge_mask((0.0, 0.0), 60.0, cfg.plans)
     assert (corner.x0, corner.y0) == (0, 0) and corner.mask.shape[0] <= 60 * seg.scale + 3
+
+
+@pytest.mark.parametrize(("w", "h", "cw"), [(960, 540, 6.0), (1920, 1080, 12.0)])
+def test_the_distance_to_hubs_and_their_plugs(cfg, w, h, cw):
+    _, cdt = _segmented([_horizontal(0.3 * w, 0.9 * w, h / 2)], w, h, cw, cfg)
+    hub = Hub(0, np.array([[50, 200], [150, 200], [150, 300], [50, 300]], float), 60.0)
+    plug = Connector(0, (150.0, 250.0), 0.0, 0, 1.0, exit_xy=(180.0, 250.0))
+    free_end = Connector(1, (0.9 * w, h / 2), np.pi, None, 1.0)  # not a hub's: no obstacle
+    assert with_hub_distance(cdt, [], [plug]).hub_dist is None
+    near = with_hub_distance(cdt, [hub], [plug, free_end])
+    assert near.dist is cdt.dist  # D_c itself is untouched
+    points = np.array([(100, 250), (100, 170), (185, 220), (215, 250)])
+    expected = [0.0, 30.0, np.hypot(5, 30), 35.0]
+    grid = 1.0 / cdt.scale  # the map is on the working grid
+    np.testing.assert_allclose(near.hub_distance(points), expected, atol=1.5 * grid)
+    assert near.hub_distance(np.array([free_end.xy]))[0] > 0.5 * w
+    assert np.isinf(cdt.hub_distance(points)).all()

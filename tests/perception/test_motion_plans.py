@@ -1,10 +1,13 @@
 """The plans the pipeline makes for the divergence points of whole generated scenes (every tier,
 both polarities, a wild one): every push starts clear of every cable and comes close to one only
 in its one contact stretch around the point; every dilation point lies in open space with the
-required clearance. Clearances are measured with an independent exact distance transform."""
+required clearance; no plan comes within the hub clearance of a hub or a connector's plug.
+Clearances are measured with an independent exact distance transform, and the distance to the
+hubs on their polygons and plug segments."""
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -26,6 +29,25 @@ SCENES = [
 ]
 
 
+def _hub_distance(result, pts: np.ndarray) -> float:
+    """The least distance from any of ``pts`` to a hub's outline (0 inside) or plug."""
+    best = np.inf
+    for hub in result.hubs:
+        contour = hub.corners.astype(np.float32).reshape(-1, 1, 2)
+        for x, y in np.atleast_2d(pts):
+            best = min(best, max(0.0, -cv2.pointPolygonTest(contour, (float(x), float(y)), True)))
+    for c in result.connectors:
+        if c.hub is None:
+            continue
+        a = np.asarray(c.xy, float)
+        b = np.asarray(c.exit_xy if c.exit_xy is not None else c.xy, float)
+        ab = b - a
+        q = np.atleast_2d(pts)
+        t = np.clip(((q - a) @ ab) / max(float(ab @ ab), 1e-9), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(q - (a + t[:, None] * ab), axis=1).min()))
+    return best
+
+
 def _clearance(seg, pts: np.ndarray) -> np.ndarray:
     exact = ndimage.distance_transform_edt(seg.mask == 0) / seg.scale
     q = seg.to_work(np.atleast_2d(pts))
@@ -40,12 +62,17 @@ def test_every_plan_of_a_generated_scene_keeps_its_clearance(cfg, tier, seed, lo
     w_px = result.cable_width_px
     d_safe = cfg.plans.gripper_clearance_widths * w_px
     tau_o = max(cfg.plans.dilation_open_widths, cfg.plans.gripper_clearance_widths) * w_px
+    keep_out = cfg.plans.hub_clearance_widths * w_px
+    assert result.hubs
     made = 0
     for point, plan in zip(result.divergence_points, result.plans, strict=True):
         if isinstance(plan, NoPlan):
             assert plan.reason and plan.xy == point.xy
             continue
         made += 1
+        where = plan.path if isinstance(plan, PushPlan) else np.asarray(plan.point_xy)
+        # the working grid rounds the zone's edge by about a working pixel
+        assert _hub_distance(result, where) >= keep_out - 2.0 / result.segmentation.scale
         if point.kind is DivergenceKind.TANGENTIAL:
             assert isinstance(plan, PushPlan)
             clear = _clearance(result.segmentation, plan.path)
