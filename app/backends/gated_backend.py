@@ -13,7 +13,7 @@ as PRECONDITION_FAILURE.
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from app.backends.backend import (
 )
 from app.robot.kinematics import ARMS, FINGER_RANGE_M, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.safety_gate import check_bimanual, check_motion
+from app.robot.safety_gate import SafetyVerdict, check_bimanual, check_motion
 from app.robot.trajectory import BimanualMotion, JointTrajectory
 
 log = logging.getLogger(__name__)
@@ -49,10 +49,29 @@ class GatedBackend(RobotBackend):
             self.kin.set_gripper_opening(arm, float(np.clip(opening, *FINGER_RANGE_M)))
 
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
+        what = f"the {trajectory.arm}-arm motion"
+        refusal = self._refusal(what, lambda: check_motion(trajectory, self.kin, self.cfg))
+        return refusal or self.inner.start_motion(trajectory)
+
+    @property
+    def supports_bimanual(self) -> bool:  # type: ignore[override]
+        return self.inner.supports_bimanual
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        if not self.inner.supports_bimanual and not self.inner.motion_status().running:
+            return self.inner.start_bimanual(motion)  # its own refusal, which says why
+        refusal = self._refusal(
+            "the bimanual motion", lambda: check_bimanual(motion, self.kin, self.cfg)
+        )
+        return refusal or self.inner.start_bimanual(motion)
+
+    def _refusal(self, what: str, check: Callable[[], SafetyVerdict]) -> MotionOutcome | None:
+        """Why ``what`` cannot be sent (a motion is running, the robot's state cannot be read,
+        the gate's ``check`` refuses it), or None when it may."""
         if self.inner.motion_status().running:
             return MotionOutcome(
                 ExecutionStatus.PRECONDITION_FAILURE,
-                f"a motion is running: the {trajectory.arm}-arm motion must wait for it",
+                f"a motion is running: {what} must wait for it",
             )
         try:
             self.sync_kinematics()
@@ -60,36 +79,12 @@ class GatedBackend(RobotBackend):
             # Without the measured joints nothing can be checked, so nothing is sent.
             log.error("cannot read the robot's state before a motion: %s", exc)
             return MotionOutcome(ExecutionStatus.BACKEND_FAULT, str(exc))
-        verdict = check_motion(trajectory, self.kin, self.cfg)
+        verdict = check()
         if not verdict.ok:
             reasons = "; ".join(verdict.reasons)
-            log.warning("refused a %s-arm motion before the backend: %s", trajectory.arm, reasons)
+            log.warning("refused %s before the backend: %s", what, reasons)
             return MotionOutcome(ExecutionStatus.SAFETY_REFUSED, reasons)
-        return self.inner.start_motion(trajectory)
-
-    @property
-    def supports_bimanual(self) -> bool:  # type: ignore[override]
-        return self.inner.supports_bimanual
-
-    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
-        if self.inner.motion_status().running:
-            return MotionOutcome(
-                ExecutionStatus.PRECONDITION_FAILURE,
-                "a motion is running: the bimanual motion must wait for it",
-            )
-        if not self.inner.supports_bimanual:
-            return self.inner.start_bimanual(motion)
-        try:
-            self.sync_kinematics()
-        except BackendError as exc:
-            log.error("cannot read the robot's state before a motion: %s", exc)
-            return MotionOutcome(ExecutionStatus.BACKEND_FAULT, str(exc))
-        verdict = check_bimanual(motion, self.kin, self.cfg)
-        if not verdict.ok:
-            reasons = "; ".join(verdict.reasons)
-            log.warning("refused a bimanual motion before the backend: %s", reasons)
-            return MotionOutcome(ExecutionStatus.SAFETY_REFUSED, reasons)
-        return self.inner.start_bimanual(motion)
+        return None
 
     def motion_status(self) -> MotionStatus:
         return self.inner.motion_status()
