@@ -62,11 +62,11 @@ def _show_step(record) -> None:
 def _outcome_rows(m: dict) -> list[tuple[str, str]]:
     """The final table's rows every episode has: primitives, steps, how it ended."""
     prim = m["primitives"]
+    text = f"declutter {prim['declutter']}, dilation {prim['dilation']}, push {prim['push']}"
+    if m.get("both_arms_steps"):
+        text += f" ({m['both_arms_steps']} by both arms at once)"
     return [
-        (
-            "primitives",
-            f"declutter {prim['declutter']}, dilation {prim['dilation']}, push {prim['push']}",
-        ),
+        ("primitives", text),
         ("steps", str(m["steps"])),
         ("ended", f"{m['ended']}: {m['end_message']}"),
     ]

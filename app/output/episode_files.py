@@ -6,7 +6,8 @@ Layout of ``run_dir``::
     step_00/image.png  overlay.png  traces.json     one folder per step
     ...
     episode.json        the episode step by step (what app/output/episode_report.py reads)
-    metrics.json        the final figures (initial and final percent, primitives, time, end)
+    metrics.json        the final figures (initial and final percent, primitives and how many
+                        of them moved both arms at once, time, end)
     tree.dot tree.txt   the tree (tree.svg / tree.png too when graphviz is installed)
     report.html         one self-contained page to read the episode
 """
@@ -135,6 +136,7 @@ class EpisodeWriter:
             "initial_percent": _r(episode.initial_percent),
             "final_percent": _r(episode.final_percent),
             "primitives": episode.primitives(),
+            "both_arms_steps": episode.both_arms_steps(),
             "all_correct": episode.all_correct,
             "steps": len(episode.steps),
             "wall_s": _r(episode.wall_s, 1),

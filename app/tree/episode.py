@@ -33,7 +33,7 @@ from app.tree import keys
 from app.tree.episode_state import EndReason, EpisodeEnd, Primitive, StepAction
 from skills.move_home import MoveHome
 from skills.projection import TableProjection
-from skills.sequence import execute_plan
+from skills.sequence import BOTH_ARMS, execute_plan
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +90,12 @@ class EpisodeResult:
             if step.action is not None and step.action.primitive is not None:
                 counts[step.action.primitive.value] += 1
         return counts
+
+    def both_arms_steps(self) -> int:
+        """Steps whose primitive moved both arms at once (a declutter of two objects)."""
+        return sum(
+            1 for step in self.steps if step.action is not None and step.action.arm == BOTH_ARMS
+        )
 
 
 _MARK = {

@@ -118,6 +118,7 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         final=result.final_percent,
         all_correct=bool(result.all_correct),
         primitives=result.primitives(),
+        both_arms_steps=result.both_arms_steps(),
         crossings=episode.scene["crossings"],
         tangential=episode.scene["tangential_crossings"],
         perception_s_per_cable=float(np.mean(per_cable)) if per_cable else None,

@@ -174,3 +174,21 @@ def test_the_one_way_baseline_runs_the_same_tree_with_one_trace_per_cable(
     first = episode.steps[0].result
     assert len(first.traces) == 2 and len(first.connectors) == 4
     assert episode.end.reason is EndReason.RESOLVED
+
+
+def test_two_objects_far_apart_come_off_in_one_step_by_both_arms(trace_cfg, fake, kin, steep_scene):
+    import cv2
+
+    from tests.skills.conftest import AffineProjection
+
+    image = steep_scene.copy()
+    cv2.rectangle(image, (380, 130), (420, 170), (200, 150, 140), -1)
+    cv2.rectangle(image, (700, 215), (740, 255), (140, 170, 200), -1)
+    fake.show(image)
+    # the image over the table's middle, so that each box has its own arm
+    projection = AffineProjection(0.0007, (0.55, 560 * 0.0007))
+    episode = run_episode(with_tree(trace_cfg, max_steps=2), fake, kin, projection)
+    first = episode.steps[0].action
+    assert first.primitive is Primitive.DECLUTTER and first.outcome.ok and first.arm == "both"
+    assert episode.primitives()["declutter"] >= 1 and episode.both_arms_steps() >= 1
+    assert fake.bimanual_motions
