@@ -210,9 +210,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Seeded episodes per tier; bench.json, bench.md, bench.png."""
     from app.output.bench_chart import bench_markdown
     from app.tree.episode_bench import parse_tiers, run_episode_bench
+    from app.tree.tree_config import load_trace_config
 
     tiers = parse_tiers(args.tiers)
     method = args.baseline or "trace"
+    # A bad file is one error now, not a failed trial for every episode.
+    load_trace_config(args.config, args.robot_config, args.tree_config)
     out = Path(args.out) if args.out else REPO_ROOT / "runs" / f"bench-{method}-{args.clutter}"
     bench = run_episode_bench(
         tiers,
@@ -226,6 +229,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     )
     sys.stdout.write(bench_markdown(bench) + "\n")
     sys.stdout.write(f"wrote {out / 'bench.json'}, bench.md, bench.png, trials.json\n")
+    trials = sum(row["trials"] for row in bench["tiers"].values())
+    failed = sum(row["failed_trials"] for row in bench["tiers"].values())
+    if trials and failed == trials:
+        sys.stderr.write(f"error: all {trials} trials failed (trials.json says why)\n")
+        return 1
     return 0
 
 

@@ -116,3 +116,29 @@ def test_bench_refuses_a_bad_request_in_one_line(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and err.count("\n") == 1
+
+
+def test_bench_refuses_a_bad_config_file_before_any_trial(tmp_path, capsys):
+    """A robot file whose URDF is not beside it: one error, and no trial run for nothing."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_text((REPO_ROOT / "robot_config" / "robot.yaml").read_text())
+    out = tmp_path / "bench"
+    assert main(["bench", "--tiers", "1", "--robot-config", str(robot), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and "urdf_file" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_bench_whose_every_trial_failed_exits_non_zero(tmp_path, capsys, monkeypatch):
+    import app.tree.sim_episode as sim_episode
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the physics server went away")
+
+    # the trial imports it when it runs (one worker: in this process)
+    monkeypatch.setattr(sim_episode, "run_sim_episode", broken)
+    out = tmp_path / "bench"
+    assert main(["bench", "--tiers", "1", "--per-tier", "2", "--out", str(out)]) == 1
+    assert "error: all 2 trials failed" in capsys.readouterr().err
+    trials = json.loads((out / "trials.json").read_text())
+    assert all("the physics server went away" in t["message"] for t in trials)
