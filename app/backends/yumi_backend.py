@@ -8,7 +8,9 @@
 - a motion: RWS sets the arm's ``trace_command`` to 1, RAPID opens an EGM joint session, and a
   thread streams the trajectory's samples as joint targets at the controller's rate
   (:mod:`app.hardware.egm_stream`); at the end RWS sets ``trace_stop`` and the backend waits
-  until RAPID has closed the session (its ``trace_ack`` counts up);
+  until RAPID has closed the session (its ``trace_ack`` counts up). A bimanual motion runs one
+  such thread per arm at once, each task with its own session and EGM port; when one arm fails
+  the other stops where it is, and the motion ends when both threads have;
 - the gripper: ``trace_grip_mm`` and ``trace_command`` 2 (SmartGripper ``g_MoveTo``), waited
   for through ``trace_ack``;
 - images from the UVC camera (:mod:`app.hardware.uvc_camera`), or any frame source given.
@@ -50,7 +52,7 @@ from app.hardware.egm_stream import EgmArmStream
 from app.hardware.real_cell_config import RealCellConfig, rws_connection
 from app.robot.kinematics import ARMS, FINGER_RANGE_M, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from app.robot.trajectory import JointTrajectory
+from app.robot.trajectory import BimanualMotion, JointTrajectory
 
 log = logging.getLogger(__name__)
 
@@ -104,9 +106,10 @@ class YumiBackend(RobotBackend):
         self._lock = threading.Lock()
         self._fault: str | None = None
         self._closed = False
-        self._thread: threading.Thread | None = None
+        # the running motion's threads, one per arm it moves
+        self._threads: dict[str, threading.Thread] = {}
+        self._arm_outcomes: dict[str, MotionOutcome] = {}
         self._cancel = threading.Event()
-        self._active_arm: str | None = None
         self._outcome: MotionOutcome | None = None
         self._t0 = time.monotonic()
         self.streams: dict[str, EgmArmStream] = {}
@@ -206,29 +209,48 @@ class YumiBackend(RobotBackend):
 
     # -- motions -----------------------------------------------------------------------
 
+    supports_bimanual = True
+
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
+        return self._begin(trajectory, (trajectory,))
+
+    def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
+        return self._begin(motion, motion.trajectories)
+
+    def _begin(
+        self, motion: JointTrajectory | BimanualMotion, trajectories: tuple[JointTrajectory, ...]
+    ) -> MotionOutcome:
+        """Start one stream per arm of ``motion`` (its ``trajectories``), all at once."""
         if (refusal := self._refuse_if_faulted()) is not None:
             return refusal
-        if (refusal := start_refusal(trajectory, busy=self._thread is not None)) is not None:
+        if (refusal := start_refusal(motion, busy=bool(self._threads))) is not None:
             return refusal
         if self.dry_run:
-            line = (
-                f"{trajectory.arm} arm: {trajectory.n_samples} joint targets over "
-                f"{trajectory.duration_s:.2f} s ({'contact' if trajectory.contact else 'free'})"
-            )
-            log.info("dry run, not sent: %s", line)
-            self.dry_run_log.append(line)
-            self._joints[trajectory.arm] = trajectory.goal
+            for trajectory in trajectories:
+                line = (
+                    f"{trajectory.arm} arm: {trajectory.n_samples} joint targets over "
+                    f"{trajectory.duration_s:.2f} s "
+                    f"({'contact' if trajectory.contact else 'free'})"
+                )
+                if len(trajectories) > 1:
+                    line += ", with the other arm at the same time"
+                log.info("dry run, not sent: %s", line)
+                self.dry_run_log.append(line)
+                self._joints[trajectory.arm] = trajectory.goal
             self._outcome = MotionOutcome.success()
             return MotionOutcome.success()
-        targets = to_controller_deg(trajectory.positions_rad)
         self._cancel.clear()
         self._outcome = None
-        self._active_arm = trajectory.arm
-        self._thread = threading.Thread(
-            target=self._stream, args=(trajectory.arm, targets), daemon=True
-        )
-        self._thread.start()
+        with self._lock:
+            self._arm_outcomes = {}
+            for trajectory in trajectories:
+                targets = to_controller_deg(trajectory.positions_rad)
+                self._threads[trajectory.arm] = threading.Thread(
+                    target=self._stream, args=(trajectory.arm, targets), daemon=True
+                )
+            threads = list(self._threads.values())
+        for thread in threads:
+            thread.start()
         return MotionOutcome.success()
 
     def _stream(self, arm: str, targets_deg: np.ndarray) -> None:
@@ -269,13 +291,17 @@ class YumiBackend(RobotBackend):
             log.exception("the %s-arm motion thread failed", arm)
             outcome = self._latch(f"the {arm}-arm motion failed unexpectedly: {exc}")
         with self._lock:
-            self._outcome = outcome
-            self._thread = None
-            self._active_arm = None
+            self._arm_outcomes[arm] = outcome
+            del self._threads[arm]
+            if not outcome.ok and self._threads:
+                # one arm failed: the other stops too, where it is (as the gate assumed)
+                self._cancel.set()
+            if not self._threads:
+                self._outcome = _joint_outcome(self._arm_outcomes, self._fault)
 
     def motion_status(self) -> MotionStatus:
         with self._lock:
-            return MotionStatus(self._thread is not None, self._outcome)
+            return MotionStatus(bool(self._threads), self._outcome)
 
     def _thread_bound_s(self) -> float:
         """The longest the motion thread can take to end once cancelled: every step after the
@@ -285,8 +311,9 @@ class YumiBackend(RobotBackend):
 
     def cancel(self) -> None:
         self._cancel.set()
-        thread = self._thread
-        if thread is not None:
+        with self._lock:
+            threads = list(self._threads.values())
+        for thread in threads:
             thread.join(timeout=self._thread_bound_s())
             if thread.is_alive():
                 log.error("the motion thread did not end within %.1f s", self._thread_bound_s())
@@ -298,7 +325,7 @@ class YumiBackend(RobotBackend):
             return refusal
         if arm not in ARMS:
             return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, f"unknown arm {arm!r}")
-        if self._thread is not None:
+        if self._threads:
             return MotionOutcome(ExecutionStatus.PRECONDITION_FAILURE, "a motion is running")
         mm = gripper_mm(opening_m)
         if self.dry_run:
@@ -323,7 +350,7 @@ class YumiBackend(RobotBackend):
             return {arm: q.copy() for arm, q in self._joints.items()}
         joints = {}
         for arm in ARMS:
-            fb = self.streams[arm].latest if self._active_arm == arm else None
+            fb = self.streams[arm].latest if arm in self._threads else None
             if fb is not None:
                 joints[arm] = from_controller(fb.joints_deg[:6], fb.joints_deg[6])
                 continue
@@ -359,13 +386,33 @@ class YumiBackend(RobotBackend):
     def close(self) -> None:
         if self._closed:
             return
-        if self._thread is not None:
+        if self._threads:
             self.cancel()
         self._closed = True
         for stream in self.streams.values():
             stream.close()
         self.link.close()
         self.camera.close()
+
+
+def _joint_outcome(outcomes: dict[str, MotionOutcome], fault: str | None) -> MotionOutcome:
+    """How a motion of one or both arms ended: the backend's fault (its message says where it
+    was), else the first failure that was not the other arm being stopped because of it, else
+    cancelled, else success."""
+    if fault is not None:
+        return MotionOutcome(ExecutionStatus.BACKEND_FAULT, fault)
+    for status in (ExecutionStatus.BACKEND_FAULT, None, ExecutionStatus.CANCELLED):
+        for arm in ARMS:
+            outcome = outcomes.get(arm)
+            if outcome is None or outcome.ok:
+                continue
+            if status is None and outcome.status is ExecutionStatus.CANCELLED:
+                continue
+            if status is None or outcome.status is status:
+                if len(outcomes) > 1:
+                    return MotionOutcome(outcome.status, f"{arm} arm: {outcome.message}")
+                return outcome
+    return MotionOutcome.success()
 
 
 @register_backend("yumi")

@@ -15,7 +15,7 @@ from app.backends.gated_backend import GatedBackend
 from app.hardware.controller_link import ControllerError
 from app.robot.kinematics import YumiKinematics, chain_to_controller
 from app.robot.robot_config import RobotConfig
-from app.robot.trajectory import JointTrajectory, plan_joint_move
+from app.robot.trajectory import BimanualMotion, JointTrajectory, plan_joint_move
 from tests.hardware.conftest import Frames, loopback_cell, yumi
 from tests.hardware.fake_controller import FakeYumiController
 
@@ -324,5 +324,69 @@ def test_packets_that_go_on_after_the_stop_do_not_fail_the_motion(
         # packets saying EGM stopped end the wait at once, and so does RAPID's ack (asked
         # while the packets are still answered), long before the 3 s end timeout
         assert time.monotonic() - t0 < 2.0
+    finally:
+        backend.close()
+
+
+def _run_pair(backend: GatedBackend, left: JointTrajectory, right: JointTrajectory):
+    started = backend.start_bimanual(BimanualMotion(left, right))
+    if not started.ok:
+        return started
+    t_end = time.monotonic() + 5.0
+    while backend.motion_status().running and time.monotonic() < t_end:
+        time.sleep(0.005)
+    status = backend.motion_status()
+    assert not status.running, "the bimanual motion did not end"
+    return status.outcome
+
+
+def test_a_bimanual_motion_streams_both_arms_at_once(controller, kin, cfg, cell, frames):
+    backend = yumi(kin, cfg, cell, frames)
+    assert backend.supports_bimanual
+    try:
+        left, right = small_move(kin, cfg, "left"), small_move(kin, cfg, "right")
+        outcome = _run_pair(backend, left, right)
+        assert outcome.ok, outcome.message
+        for arm, traj in (("left", left), ("right", right)):
+            got = np.vstack(controller.egm[arm].received)
+            assert np.allclose(got[-1], np.degrees(chain_to_controller(traj.goal)), atol=1e-6)
+            assert np.allclose(backend.joint_state()[arm], traj.goal, atol=1e-6)
+        # both sessions were open together: each task was told to run before either stopped
+        sets = controller.variable_posts()
+        tasks = ("T_ROB_L", "T_ROB_R")
+        runs = [sets.index((f"{task}/TRACE_EGM/trace_command", "1")) for task in tasks]
+        stops = [sets.index((f"{task}/TRACE_EGM/trace_stop", "1")) for task in tasks]
+        assert max(runs) < min(stops)
+        # and a motion after it, planned from the measured joints, runs too
+        backend.sync_kinematics()
+        assert run_to_end(backend, small_move(kin, cfg, "left")).ok
+    finally:
+        backend.close()
+
+
+def test_a_fault_on_one_arm_of_a_bimanual_motion_stops_both(controller, kin, cfg, cell, frames):
+    controller.egm["right"].silent_after = 20
+    backend = yumi(kin, cfg, cell, frames)
+    try:
+        outcome = _run_pair(backend, small_move(kin, cfg, "left"), small_move(kin, cfg, "right"))
+        assert outcome.status is ExecutionStatus.BACKEND_FAULT
+        time.sleep(0.05)  # the left arm's last answer, sent before it stopped, may be in flight
+        assert "stopped answering" in outcome.message and "right arm" in outcome.message
+        assert egm_received(controller, "right") <= 21
+        assert_stopped_for_good(backend, controller, kin, cfg)
+    finally:
+        backend.close()
+
+
+def test_the_dry_run_logs_a_bimanual_motion_and_sends_nothing(controller, kin, cfg, cell, frames):
+    backend = yumi(kin, cfg, cell, frames, dry_run=True)
+    try:
+        left, right = small_move(kin, cfg, "left"), small_move(kin, cfg, "right")
+        assert _run_pair(backend, left, right).ok
+        log_lines = backend.inner.dry_run_log
+        assert len(log_lines) == 2 and all("at the same time" in line for line in log_lines)
+        for arm, traj in (("left", left), ("right", right)):
+            assert np.allclose(backend.joint_state()[arm], traj.goal)
+        assert controller.rws.posts() == []
     finally:
         backend.close()
