@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from app.cli_types import seed_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
@@ -382,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the simulated cell (pybullet, default) or the fast synthetic drawing",
     )
     p.add_argument("--tier", type=int, choices=(1, 2, 3, 4), default=3)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument(
         "--clutter",
         choices=("none", "foreground", "background"),
@@ -401,7 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--tiers", type=_tiers, default=[1, 2, 3, 4])
     p.add_argument("--per-tier", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
     _add_synthetic_look(p)
@@ -441,14 +442,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench-robot", help="IK, FK and trajectory planning times of the YuMi")
     p.add_argument("--n", type=int, default=300, help="random targets (default 300)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--config", help="a robot YAML instead of robot_config/robot.yaml")
     p.set_defaults(func=cmd_bench_robot)
 
     p = sub.add_parser(
         "bench-sim", help="the simulated cell's speed: a push's real-time factor, a capture"
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.set_defaults(func=cmd_bench_sim)
 
     p = sub.add_parser(
@@ -457,7 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
     p.add_argument("--seeds", type=int, default=20, help="scenes per tier (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="the first seed")
+    p.add_argument("--seed", type=seed_arg, default=0, help="the first seed")
     p.set_defaults(func=cmd_bench_scenes)
 
     p = sub.add_parser(

@@ -7,6 +7,7 @@ import logging
 import sys
 from pathlib import Path
 
+from app.cli_types import seed_arg
 from app.errors import TraceError
 
 logger = logging.getLogger("trace")
@@ -261,7 +262,7 @@ def add_episode_commands(sub) -> None:
     )
     # The scene options default to None so that --backend yumi can tell they were given.
     p.add_argument("--tier", type=int, choices=(1, 2, 3, 4), help="default 3")
-    p.add_argument("--seed", type=int, help="default 0")
+    p.add_argument("--seed", type=seed_arg, help="default 0")
     p.add_argument("--clutter", choices=CLUTTER, help="default foreground")
     p.add_argument("--gui", action="store_true", default=None, help="show pybullet's window")
     p.add_argument("--out", help="run folder (default: runs/episode-tier<T>-seed<S>-<clutter>)")
@@ -294,7 +295,7 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
     p.add_argument("--per-tier", type=int, default=5)
     p.add_argument("--clutter", choices=CLUTTER, default="none")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
     p.add_argument("--out", help="output folder (default: runs/bench-<clutter>)")
     _add_config_options(p)

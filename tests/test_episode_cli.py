@@ -142,3 +142,15 @@ def test_a_bench_whose_every_trial_failed_exits_non_zero(tmp_path, capsys, monke
     assert "error: all 2 trials failed" in capsys.readouterr().err
     trials = json.loads((out / "trials.json").read_text())
     assert all("the physics server went away" in t["message"] for t in trials)
+
+
+@pytest.mark.parametrize(
+    "command", ["episode", "bench", "scene", "bench-perception", "bench-scenes", "bench-sim"]
+)
+@pytest.mark.parametrize("seed", ["-1", "two"])
+def test_a_bad_seed_is_one_line_naming_the_option(command, seed, capsys):
+    with pytest.raises(SystemExit) as exit_info:  # refused by the parser, before any work
+        main([command, "--seed", seed])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: argument --seed: a seed is") and err.count("\n") == 1
