@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.cli_types import seed_arg
+from app.cli_types import count_arg, seed_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
@@ -401,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
         "bench-perception", help="percent correct and time per cable over generated scenes"
     )
     p.add_argument("--tiers", type=_tiers, default=[1, 2, 3, 4])
-    p.add_argument("--per-tier", type=int, default=10)
+    p.add_argument("--per-tier", type=count_arg, default=10)
     p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
@@ -457,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="crossings and tangential crossings of the simulated cell's scenes, per tier",
     )
     p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
-    p.add_argument("--seeds", type=int, default=20, help="scenes per tier (default 20)")
+    p.add_argument("--seeds", type=count_arg, default=20, help="scenes per tier (default 20)")
     p.add_argument("--seed", type=seed_arg, default=0, help="the first seed")
     p.set_defaults(func=cmd_bench_scenes)
 

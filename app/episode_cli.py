@@ -7,7 +7,7 @@ import logging
 import sys
 from pathlib import Path
 
-from app.cli_types import seed_arg
+from app.cli_types import count_arg, seed_arg
 from app.errors import TraceError
 
 logger = logging.getLogger("trace")
@@ -193,16 +193,19 @@ def cmd_tree(args: argparse.Namespace) -> int:
     sys.stdout.write(tree_text(root, show_status=False) + "\n")
     if args.render:
         target = Path(args.render)
-        if target.suffix in (".svg", ".png"):
-            written = write_tree_files(root, target.parent, target.stem)
-            if target not in written:
-                raise TraceError(
-                    f"cannot render {target}: graphviz's 'dot' is not installed; wrote "
-                    + ", ".join(str(p) for p in written)
-                )
-        else:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            target.write_text(tree_dot(root))
+        try:
+            if target.suffix in (".svg", ".png"):
+                written = write_tree_files(root, target.parent, target.stem)
+                if target not in written:
+                    raise TraceError(
+                        f"cannot render {target}: graphviz's 'dot' is not installed; wrote "
+                        + ", ".join(str(p) for p in written)
+                    )
+            else:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                target.write_text(tree_dot(root))
+        except OSError as exc:
+            raise TraceError(f"{target}: cannot write the tree ({exc.strerror})") from exc
         sys.stdout.write(f"wrote {target}\n")
     return 0
 
@@ -293,10 +296,10 @@ def add_episode_commands(sub) -> None:
 
     p = sub.add_parser("bench", help="closed-loop episodes per tier, measured like the paper")
     p.add_argument("--tiers", default="1,2,3,4", help="e.g. 1,2,3,4 or stress6,stress8")
-    p.add_argument("--per-tier", type=int, default=5)
+    p.add_argument("--per-tier", type=count_arg, default=5)
     p.add_argument("--clutter", choices=CLUTTER, default="none")
     p.add_argument("--seed", type=seed_arg, default=0)
-    p.add_argument("--workers", type=int, default=1, help="episodes run in parallel")
+    p.add_argument("--workers", type=count_arg, default=1, help="episodes run in parallel")
     p.add_argument("--out", help="output folder (default: runs/bench-<clutter>)")
     _add_config_options(p)
     _add_baseline_option(p)

@@ -111,9 +111,27 @@ def test_tree_prints_every_stage_and_renders_a_dot_file(tmp_path, capsys):
     assert graphs and len(graphs[0].get_nodes()) >= 13
 
 
-@pytest.mark.parametrize("argv", [["bench", "--tiers", "5"], ["bench", "--per-tier", "0"]])
-def test_bench_refuses_a_bad_request_in_one_line(argv, capsys):
-    assert main(argv) == 2
+def _exit_status(argv) -> int:
+    """main's status, whether the parser refused the arguments (it exits) or the command did."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench", "--tiers", "5"],
+        ["bench", "--per-tier", "0"],
+        ["bench", "--workers", "-3"],
+        ["bench-perception", "--per-tier", "-2"],
+        ["bench-scenes", "--seeds", "0"],
+        ["tree", "--render", "/proc/no/such/tree.dot"],
+    ],
+)
+def test_a_bad_request_is_refused_in_one_line(argv, capsys):
+    assert _exit_status(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and err.count("\n") == 1
 
