@@ -67,7 +67,7 @@ class ClusterDilation:
 
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(0.0)
-            b.joint_move(b.ik([*point, self.approach_z_m], yaw_rad, "above p*"), "approach")
+            b.approach([*point, self.approach_z_m], yaw_rad, "above p*")
             b.line_move([*point, self.push_z_m], "down into the cluster", contact=True)
             b.gripper(FINGER_RANGE_M[1])
             down = b.q.copy()

@@ -99,7 +99,7 @@ class DivergencePush:
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(0.0)
             above_start = [*start, self.approach_z_m]
-            b.joint_move(b.ik(above_start, yaw_rad, "above the start"), "approach")
+            b.approach(above_start, yaw_rad, "above the start")
             b.line_move([*start, self.push_z_m], "down to the push height", contact=True)
             for xy in approach:
                 b.line_move([*xy, self.push_z_m], "push to the divergence point", contact=True)

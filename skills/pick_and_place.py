@@ -80,7 +80,7 @@ class PickAndPlace:
 
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(FINGER_RANGE_M[1])
-            b.joint_move(b.ik([*centre, above_z], yaw_rad, "above the object"), "approach")
+            b.approach([*centre, above_z], yaw_rad, "above the object")
             b.line_move([*centre, grasp_z], "down to the grasp", contact=True)
             b.gripper(0.0)
             b.line_move([*centre, carry_z], "lift", contact=True)

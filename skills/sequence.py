@@ -45,6 +45,9 @@ log = logging.getLogger(__name__)
 
 #: A straight line shorter than this is left out of a sequence: the TCP is there already.
 MIN_LINE_M = 1e-3
+#: An approach the gate refuses as a joint move is tried from this far above its target (and
+#: above where the arm is), then straight down.
+TRANSIT_RISE_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -154,6 +157,36 @@ class SequenceBuilder:
         """A joint-space move from the tracked joints to ``goal``."""
         result = plan_joint_move(self.kin, self.arm, goal, self.cfg, start=self.q, contact=contact)
         self._add(result, what)
+
+    def approach(self, position: Sequence[float] | np.ndarray, yaw_rad: float, what: str) -> None:
+        """To ``position`` with the gripper down at ``yaw_rad``: a joint move there, or, when
+        the gate refuses it (a joint move's tool path is not straight: it can dip under the
+        free-move floor or bulge out of the workspace box), a joint move to a transit height
+        :data:`TRANSIT_RISE_M` above it (and above where the arm is) and a straight line down.
+        Both ways are checked whole; when neither passes, both reasons are raised."""
+        target = np.asarray(position, dtype=float)
+        goal = self.ik(target, yaw_rad, what)
+        try:
+            self.joint_move(goal, f"approach {what}")
+            return
+        except PlanningError as direct:
+            if direct.status is not ExecutionStatus.SAFETY_REFUSED:
+                raise
+            first = direct
+        here = self.kin.tcp_pose(self.arm, self.q).position
+        ceiling = self.cfg.workspace.z_max_m - MIN_LINE_M
+        transit = min(max(target[2], here[2]) + TRANSIT_RISE_M, ceiling)
+        saved_q, saved_steps = self.q.copy(), list(self.steps)
+        try:
+            over = self.ik([target[0], target[1], transit], yaw_rad, f"{what}, from above")
+            self.joint_move(over, f"approach {what} from above")
+            self.line_move(target, f"down to {what}", contact=False)
+        except PlanningError as exc:
+            self.q, self.steps = saved_q, saved_steps
+            raise PlanningError(
+                first.status, f"{first.message}; from above: {exc.message}"
+            ) from exc
+        log.debug("%s arm: approached %s from above (%s)", self.arm, what, first.message)
 
     def line_move(
         self, position: Sequence[float] | np.ndarray, what: str, *, contact: bool
