@@ -3,6 +3,8 @@ them."""
 
 from __future__ import annotations
 
+import pytest
+
 from app.cli import main
 from app.sim.scene_statistics import TierStatistics, scene_statistics, statistics_markdown
 
@@ -24,10 +26,12 @@ def test_the_table_has_mean_spread_and_range_per_tier() -> None:
 
 
 def test_bad_requests_are_one_line_errors(capsys) -> None:
-    assert main(["bench-scenes", "--seeds", "0"]) == 2
+    with pytest.raises(SystemExit) as refused:  # the parser refuses it, before any scene
+        main(["bench-scenes", "--seeds", "0"])
+    assert refused.value.code == 2
     assert main(["bench-scenes", "--tiers", "5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
-        "error: --seeds must be at least 1, got 0",
+        "error: argument --seeds: must be at least 1, got 0 (see run.py bench-scenes --help)",
         "error: unknown tier '5': tiers are 1, 2, 3, 4, stress6, stress8",
     ]
