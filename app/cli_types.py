@@ -5,23 +5,21 @@ from __future__ import annotations
 import argparse
 
 
-def seed_arg(text: str) -> int:
-    """A random seed: a whole number from 0 (numpy's generators take no negative seeds)."""
+def _whole_number(text: str, minimum: int, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"a seed is a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"a seed is 0 or more, got {value}")
+        raise argparse.ArgumentTypeError(f"{what} a whole number, got {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{what} {minimum} or more, got {value}")
     return value
+
+
+def seed_arg(text: str) -> int:
+    """A random seed: a whole number from 0 (numpy's generators take no negative seeds)."""
+    return _whole_number(text, 0, "a seed is")
 
 
 def count_arg(text: str) -> int:
     """A count of things (scenes, trials, workers): a whole number from 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+    return _whole_number(text, 1, "must be")

@@ -32,6 +32,6 @@ def test_bad_requests_are_one_line_errors(capsys) -> None:
     assert main(["bench-scenes", "--tiers", "5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
-        "error: argument --seeds: must be at least 1, got 0 (see run.py bench-scenes --help)",
+        "error: argument --seeds: must be 1 or more, got 0 (see run.py bench-scenes --help)",
         "error: unknown tier '5': tiers are 1, 2, 3, 4, stress6, stress8",
     ]
