@@ -262,8 +262,6 @@ def cmd_bench_scenes(args: argparse.Namespace) -> int:
     from app.sim.scene_statistics import scene_statistics, statistics_markdown
     from app.tree.episode_bench import parse_tiers, tier_and_cables
 
-    if args.seeds < 1:
-        raise TraceError(f"--seeds must be at least 1, got {args.seeds}")
     tiers = [(key, *tier_and_cables(key)) for key in parse_tiers(args.tiers)]
     seeds = range(args.seed, args.seed + args.seeds)
     rows = scene_statistics(tiers, seeds, lambda done, total: show_progress(done, total, "scenes"))

@@ -27,7 +27,7 @@ def _config(args: argparse.Namespace):
 
 def _step_line(record) -> str:
     """One line per step: its score and the primitive it ran."""
-    from skills.sequence import BOTH_ARMS
+    from skills.sequence import arm_phrase
 
     pct = "n/a" if record.percent is None else f"{record.percent:.1f}%"
     action = record.action
@@ -36,8 +36,7 @@ def _step_line(record) -> str:
     else:
         outcome = "done" if action.outcome and action.outcome.ok else "FAILED"
         where = f"({action.target_xy[0]:.0f}, {action.target_xy[1]:.0f})"
-        who = "both arms" if action.arm == BOTH_ARMS else f"the {action.arm} arm"
-        what = f"{action.primitive.value} at {where} by {who}: {outcome}"
+        what = f"{action.primitive.value} at {where} by {arm_phrase(action.arm)}: {outcome}"
         if action.outcome and not action.outcome.ok:
             what += f" ({action.outcome.message})"
         what += f"; {action.why}"

@@ -15,7 +15,6 @@ episode: nothing more is sent.
 from __future__ import annotations
 
 import logging
-from dataclasses import replace
 
 import py_trees
 from py_trees.common import Access, Status
@@ -34,7 +33,7 @@ from app.tree.episode_state import (
 from app.tree.tree_config import TreeConfig
 from behaviors.handles import take_handles
 from skills.move_home import MoveHome
-from skills.sequence import BOTH_ARMS, SequenceRunner, SkillPlan
+from skills.sequence import SequenceRunner, SkillPlan
 
 log = logging.getLogger(__name__)
 
@@ -140,13 +139,10 @@ class SkillExecution(py_trees.behaviour.Behaviour):
         if not arms:
             return False
         self.handles.backend.sync_kinematics()
-        plans = [self.home.plan_recovery(arm) for arm in arms]
-        for plan in plans:
-            if not plan.ok:
-                log.warning("after the failed %s: %s", self.primitive.value, plan.outcome.message)
-                return False
-        steps = tuple(step for plan in plans for step in plan.steps)
-        plan = replace(plans[0], arm=plans[0].arm if len(plans) == 1 else BOTH_ARMS, steps=steps)
+        plan = self.home.plan_recovery_of(arms)
+        if not plan.ok:
+            log.warning("after the failed %s: %s", self.primitive.value, plan.outcome.message)
+            return False
         self._recovering = True
         self._runner = SequenceRunner(self.handles.backend, plan)
         return True

@@ -4,10 +4,20 @@ cables), a straight lift to the approach height first."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import replace
+
 from app.backends.backend import ExecutionStatus, RobotBackend
 from app.robot.kinematics import ARMS, YumiKinematics
 from app.robot.robot_config import RobotConfig
-from skills.sequence import PlanningError, SequenceBuilder, SkillOutcome, SkillPlan, execute_plan
+from skills.sequence import (
+    BOTH_ARMS,
+    PlanningError,
+    SequenceBuilder,
+    SkillOutcome,
+    SkillPlan,
+    execute_plan,
+)
 
 
 class MoveHome:
@@ -51,6 +61,19 @@ class MoveHome:
         except PlanningError as exc:
             return SkillPlan.failure(self.name, exc.status, exc.message, arm)
         return builder.plan(self.name)
+
+    def plan_recovery_of(self, arms: Sequence[str]) -> SkillPlan:
+        """:meth:`plan_recovery` of each of ``arms``, one after the other, as one plan (arm
+        :data:`~skills.sequence.BOTH_ARMS` for two); the first that cannot be planned is
+        the answer."""
+        plans = [self.plan_recovery(arm) for arm in arms]
+        for plan in plans:
+            if not plan.ok:
+                return plan
+        if len(plans) == 1:
+            return plans[0]
+        steps = tuple(step for plan in plans for step in plan.steps)
+        return replace(plans[0], arm=BOTH_ARMS, steps=steps)
 
     def execute(self, backend: RobotBackend, plan: SkillPlan) -> SkillOutcome:
         """Send ``plan`` through ``backend`` and wait for its end."""

@@ -74,6 +74,11 @@ Step = JointTrajectory | BimanualMotion | GripperCommand | GripperPair
 BOTH_ARMS = "both"
 
 
+def arm_phrase(arm: str | None) -> str:
+    """Who moves, for people: "the left arm", "both arms" (for :data:`BOTH_ARMS`)."""
+    return "both arms" if arm == BOTH_ARMS else f"the {arm} arm"
+
+
 #: How a skill (its planning or its execution) ended, and why: the backends' typed outcome.
 SkillOutcome = MotionOutcome
 
@@ -112,7 +117,7 @@ class SkillPlan:
     @property
     def who(self) -> str:
         """Who runs it, for people: "the left arm", "both arms"."""
-        return "both arms" if self.arm == BOTH_ARMS else f"the {self.arm} arm"
+        return arm_phrase(self.arm)
 
     @classmethod
     def failure(

@@ -58,7 +58,7 @@ class GatedBackend(RobotBackend):
         return self.inner.supports_bimanual
 
     def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
-        if not self.inner.supports_bimanual and not self.inner.motion_status().running:
+        if not self.inner.supports_bimanual:
             return self.inner.start_bimanual(motion)  # its own refusal, which says why
         refusal = self._refusal(
             "the bimanual motion", lambda: check_bimanual(motion, self.kin, self.cfg)

@@ -322,38 +322,36 @@ class PybulletBackend(RobotBackend):
         elapsed = self.now_s() - self._started_at
         arrived = 0
         for traj in active:
-            failure = self._progress(traj, elapsed)
+            at_goal, failure = self._progress(traj, elapsed)
             if failure is not None:
                 for held in active:
                     self._hold_arm(held.arm, self._measured(held.arm))
                 self._finish(MotionOutcome(ExecutionStatus.EXECUTION_FAILURE, failure))
                 return
-            arrived += elapsed >= traj.duration_s and self._at_goal(traj)
+            arrived += at_goal
         if arrived == len(active):
             self._finish(MotionOutcome.success())
 
-    def _at_goal(self, traj: JointTrajectory) -> bool:
-        return bool(np.abs(self._measured(traj.arm) - traj.goal).max() <= self.goal_tolerance_rad)
-
-    def _progress(self, traj: JointTrajectory, elapsed: float) -> str | None:
-        """Why ``traj``'s arm has failed ``elapsed`` after the motion's start, or None."""
+    def _progress(self, traj: JointTrajectory, elapsed: float) -> tuple[bool, str | None]:
+        """Whether ``traj``'s arm is at its goal ``elapsed`` after the motion's start, and why
+        it has failed (None while it has not), from one reading of its joints."""
         target, _ = self._target(traj, elapsed)
         error = np.abs(self._measured(traj.arm) - target)
         worst = int(np.argmax(error))
         if elapsed >= traj.duration_s and error[worst] <= self.goal_tolerance_rad:
-            return None
+            return True, None
         if error[worst] > self.lag_limit_rad:
-            return (
+            return False, (
                 f"the {traj.arm} arm is blocked: joint {CHAIN_ORDER[worst]} lags its "
                 f"target by {error[worst]:.3f} rad at {elapsed:.2f} s of "
                 f"{traj.duration_s:.2f} s"
             )
         if elapsed >= traj.duration_s + self.settle_limit_s:
-            return (
+            return False, (
                 f"the {traj.arm} arm did not reach its goal: joint {CHAIN_ORDER[worst]} "
                 f"is {error[worst]:.4f} rad off {self.settle_limit_s:.2f} s after the end"
             )
-        return None
+        return False, None
 
     def motion_status(self) -> MotionStatus:
         return MotionStatus(self._active is not None, self._outcome)

@@ -396,23 +396,19 @@ class YumiBackend(RobotBackend):
 
 
 def _joint_outcome(outcomes: dict[str, MotionOutcome], fault: str | None) -> MotionOutcome:
-    """How a motion of one or both arms ended: the backend's fault (its message says where it
-    was), else the first failure that was not the other arm being stopped because of it, else
-    cancelled, else success."""
+    """How a motion of one or both arms ended: the backend's fault (every fault is latched,
+    and its message says where it was), else the failure of the arm that failed rather than
+    of the one stopped because of it, else success."""
     if fault is not None:
         return MotionOutcome(ExecutionStatus.BACKEND_FAULT, fault)
-    for status in (ExecutionStatus.BACKEND_FAULT, None, ExecutionStatus.CANCELLED):
-        for arm in ARMS:
-            outcome = outcomes.get(arm)
-            if outcome is None or outcome.ok:
-                continue
-            if status is None and outcome.status is ExecutionStatus.CANCELLED:
-                continue
-            if status is None or outcome.status is status:
-                if len(outcomes) > 1:
-                    return MotionOutcome(outcome.status, f"{arm} arm: {outcome.message}")
-                return outcome
-    return MotionOutcome.success()
+    failures = [(arm, outcomes[arm]) for arm in ARMS if arm in outcomes and not outcomes[arm].ok]
+    if not failures:
+        return MotionOutcome.success()
+    stopped = ExecutionStatus.CANCELLED
+    arm, outcome = next(((a, o) for a, o in failures if o.status is not stopped), failures[0])
+    if len(outcomes) == 1:
+        return outcome
+    return MotionOutcome(outcome.status, f"{arm} arm: {outcome.message}")
 
 
 @register_backend("yumi")

@@ -80,16 +80,12 @@ class CableDistance:
     hub_dist: np.ndarray | None = None
 
     def hub_distance(self, xy: np.ndarray) -> np.ndarray:
-        """For each point (N, 2) in image pixels: its distance to the nearest hub or plug
-        (nearest grid value; +inf when there is no hub)."""
-        p = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+        """For each point (N, 2) in image pixels: its distance to the nearest hub or plug,
+        bilinear as :meth:`sample` (+inf when there is no hub)."""
+        p = self.to_work(np.atleast_2d(xy))
         if self.hub_dist is None:
             return np.full(len(p), np.inf)
-        h, w = self.hub_dist.shape
-        work = np.rint(self.to_work(p)).astype(np.intp)
-        x = np.clip(work[:, 0], 0, w - 1)
-        y = np.clip(work[:, 1], 0, h - 1)
-        return self.hub_dist[y, x].astype(np.float64)
+        return _bilinear(self.hub_dist, p)
 
     @property
     def is_empty(self) -> bool:
@@ -122,17 +118,7 @@ class CableDistance:
         p = self.to_work(np.atleast_2d(xy))
         if self.is_empty:
             return np.full(len(p), np.inf)
-        h, w = self.dist.shape
-        x = np.clip(p[:, 0], 0.0, w - 1.0)
-        y = np.clip(p[:, 1], 0.0, h - 1.0)
-        x0 = np.minimum(np.floor(x).astype(np.intp), max(w - 2, 0))
-        y0 = np.minimum(np.floor(y).astype(np.intp), max(h - 2, 0))
-        x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
-        fx, fy = x - x0, y - y0
-        d = self.dist
-        top = d[y0, x0] * (1 - fx) + d[y0, x1] * fx
-        bottom = d[y1, x0] * (1 - fx) + d[y1, x1] * fx
-        return (top * (1 - fy) + bottom * fy).astype(np.float64)
+        return _bilinear(self.dist, p)
 
     def at(self, xy: tuple[float, float] | np.ndarray) -> float:
         """D_c at one point in image pixels (bilinear), in image pixels."""
@@ -194,6 +180,21 @@ def cable_distance(seg: CableMask, image_size: tuple[int, int]) -> CableDistance
     dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     dist /= np.float32(seg.scale)
     return CableDistance(dist, seg.scale, seg.width_work, image_size)
+
+
+def _bilinear(grid: np.ndarray, work_xy: np.ndarray) -> np.ndarray:
+    """``grid`` at each point (N, 2) in working coordinates, bilinear; points off the grid
+    read the nearest grid value."""
+    h, w = grid.shape
+    x = np.clip(work_xy[:, 0], 0.0, w - 1.0)
+    y = np.clip(work_xy[:, 1], 0.0, h - 1.0)
+    x0 = np.minimum(np.floor(x).astype(np.intp), max(w - 2, 0))
+    y0 = np.minimum(np.floor(y).astype(np.intp), max(h - 2, 0))
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    top = grid[y0, x0] * (1 - fx) + grid[y0, x1] * fx
+    bottom = grid[y1, x0] * (1 - fx) + grid[y1, x1] * fx
+    return (top * (1 - fy) + bottom * fy).astype(np.float64)
 
 
 def with_hub_distance(
