@@ -104,8 +104,11 @@ divergence:
   merge_widths: 3.0
   # rho(d) counts the cables within this radius of d (r) [1..100]
   density_radius_widths: 8.0
+  # 4, not 3: with 3, most points of tiers 3 and 4 were clusters (the paper's robot pushed
+  # far more often than it dilated), and the closed loop ended lower in the simulated cell,
+  # where a dilation's turn drags cables round (README, "Measured in the closed loop")
   # rho(d) at least this is a cluster (tau_c) [2..50]
-  cluster_min_cables: 3
+  cluster_min_cables: 4
 
 plans:
   # d_safe: the gripper's width, kept clear of every cable except at the divergence point

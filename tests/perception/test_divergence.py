@@ -80,3 +80,38 @@ def test_divergence_points_are_reported_once_and_written_to_traces_json(cfg):
         if p["plan"]["kind"] == "none":
             assert p["plan"]["reason"]
     json.dumps(doc)  # plain JSON values throughout
+
+
+def test_three_cables_at_a_point_are_a_crossing_to_push_four_a_cluster(cfg):
+    """tau_c = 4 (perception.yaml): where three cables meet, the gripper pushes between two
+    of them; only where all four of a tier-4 scene meet does it dilate. Each cable is traced
+    from both ends, so each passes twice."""
+    from app.perception.divergence import classify_points
+    from app.perception.types import StopReason, Trace
+
+    def traces_through(n: int) -> list[Trace]:
+        out = []
+        for k in range(n):
+            a = np.radians(180.0 * k / n)
+            line = np.outer(np.linspace(-300.0, 300.0, 201), [np.cos(a), np.sin(a)]) + 400.0
+            out += [Trace(2 * k, line, StopReason.LOST, None)]
+            out += [Trace(2 * k + 1, line[::-1].copy(), StopReason.LOST, None)]
+        return out
+
+    width = 8.0
+    assert cfg.divergence.cluster_min_cables == 4
+    for n, kind in ((2, DivergenceKind.TANGENTIAL), (3, DivergenceKind.TANGENTIAL)):
+        (point,) = classify_points(
+            [(np.array([400.0, 400.0]), 0, 2)], traces_through(n), width, cfg.divergence
+        )
+        assert point.density == n and point.kind is kind
+    (point,) = classify_points(
+        [(np.array([400.0, 400.0]), 0, 2)], traces_through(4), width, cfg.divergence
+    )
+    assert point.density == 4 and point.kind is DivergenceKind.CLUSTER
+    # Far from where they meet, fewer cables pass within r: a crossing again.
+    off = np.array([400.0, 400.0]) + 2 * cfg.divergence.density_radius_widths * width * np.array(
+        [1.0, 0.0]
+    )
+    (point,) = classify_points([(off, 0, 2)], traces_through(4), width, cfg.divergence)
+    assert point.density < 4 and point.kind is DivergenceKind.TANGENTIAL

@@ -1,7 +1,8 @@
 """The plans the pipeline makes for the divergence points of whole generated scenes (every tier,
 both polarities, a wild one): every push starts clear of every cable and comes close to one only
 in its one contact stretch around the point; every dilation point lies in open space with the
-required clearance; no plan comes within the hub clearance of a hub or a connector's plug.
+required clearance; no dilation point comes within the hub clearance of a hub or a connector's
+plug, and no push within the gripper's width.
 Clearances are measured with an independent exact distance transform, and the distance to the
 hubs on their polygons and plug segments."""
 
@@ -70,9 +71,12 @@ def test_every_plan_of_a_generated_scene_keeps_its_clearance(cfg, tier, seed, lo
             assert plan.reason and plan.xy == point.xy
             continue
         made += 1
+        # A dilation's p* keeps the open fingers' reach from hubs and plugs, a push's whole
+        # path the gripper's width; the working grid rounds the zone's edge by about a
+        # working pixel.
         where = plan.path if isinstance(plan, PushPlan) else np.asarray(plan.point_xy)
-        # the working grid rounds the zone's edge by about a working pixel
-        assert _hub_distance(result, where) >= keep_out - 2.0 / result.segmentation.scale
+        keep = d_safe if isinstance(plan, PushPlan) else keep_out
+        assert _hub_distance(result, where) >= keep - 2.0 / result.segmentation.scale
         if point.kind is DivergenceKind.TANGENTIAL:
             assert isinstance(plan, PushPlan)
             clear = _clearance(result.segmentation, plan.path)
