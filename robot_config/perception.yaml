@@ -111,9 +111,11 @@ divergence:
   cluster_min_cables: 4
 
 plans:
-  # d_safe: the gripper's width, kept clear of every cable except at the divergence point
-  # (about 12 px at 1080p, where the 4 mm cables measure about 12 px); the cell calibration
-  # sets it [0.2..10]
+  # In the simulated cell a cable width is 4 mm (7.7 px at 1080p); the closed fingers are
+  # 16 mm across a push, so a start 1 width from a cable puts a finger's edge on it. 2 widths
+  # (no contact at the start) was measured in the closed loop and ended no higher (README,
+  # "Measured in the closed loop")
+  # d_safe: kept clear of every cable except at the divergence point [0.2..10]
   gripper_clearance_widths: 1.0
   # smallest Gaussian scale of the ridge (Frangi) filter on the distance map [0.2..5]
   ridge_sigma_min_widths: 1.0
