@@ -25,11 +25,26 @@ TASKS = {"left": "T_ROB_L", "right": "T_ROB_R"}
 MECHUNITS = {"left": "ROB_L", "right": "ROB_R"}
 
 
+#: The PC's EGM ports are handed out from below Linux's ephemeral range (32768 up): a port
+#: the OS picks for a socket bound to port 0 (the peers' own) is never one of them, so none
+#: is taken between being found free and the backend binding it.
+_PORTS_FROM, _PORTS_TO = 20000, 32000
+_next_port = [_PORTS_FROM]
+
+
 def free_udp_port() -> int:
-    """A UDP port free on loopback now (the backend binds it a moment later)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """A UDP port free on loopback now and outside the ephemeral range (the backend binds it a
+    moment later); each call gives another one."""
+    for _ in range(_PORTS_TO - _PORTS_FROM):
+        port = _next_port[0]
+        _next_port[0] = _PORTS_FROM + (port + 1 - _PORTS_FROM) % (_PORTS_TO - _PORTS_FROM)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError(f"no free UDP port in {_PORTS_FROM}-{_PORTS_TO}")
 
 
 class FakeYumiController:
