@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 
-from app.perception.divergence import DivergenceKind
+from app.perception.divergence import DivergenceKind, classify_points
 from app.perception.pipeline import perceive
+from app.perception.types import StopReason, Trace
 from app.scenes.synthetic import render_paths
 from tests.perception.conftest import hubs_for, spec, straight, wave
 
@@ -86,8 +87,6 @@ def test_three_cables_at_a_point_are_a_crossing_to_push_four_a_cluster(cfg):
     """tau_c = 4 (perception.yaml): where three cables meet, the gripper pushes between two
     of them; only where all four of a tier-4 scene meet does it dilate. Each cable is traced
     from both ends, so each passes twice."""
-    from app.perception.divergence import classify_points
-    from app.perception.types import StopReason, Trace
 
     def traces_through(n: int) -> list[Trace]:
         out = []
