@@ -212,15 +212,14 @@ class YumiBackend(RobotBackend):
     supports_bimanual = True
 
     def start_motion(self, trajectory: JointTrajectory) -> MotionOutcome:
-        return self._begin(trajectory, (trajectory,))
+        return self._begin(trajectory)
 
     def start_bimanual(self, motion: BimanualMotion) -> MotionOutcome:
-        return self._begin(motion, motion.trajectories)
+        return self._begin(motion)
 
-    def _begin(
-        self, motion: JointTrajectory | BimanualMotion, trajectories: tuple[JointTrajectory, ...]
-    ) -> MotionOutcome:
-        """Start one stream per arm of ``motion`` (its ``trajectories``), all at once."""
+    def _begin(self, motion: JointTrajectory | BimanualMotion) -> MotionOutcome:
+        """Start one stream per arm of ``motion``, all at once."""
+        trajectories = motion.trajectories if isinstance(motion, BimanualMotion) else (motion,)
         if (refusal := self._refuse_if_faulted()) is not None:
             return refusal
         if (refusal := start_refusal(motion, busy=bool(self._threads))) is not None:

@@ -10,6 +10,7 @@ counts ``trace_ack`` up; command 2 moves the gripper to ``trace_grip_mm`` and co
 
 from __future__ import annotations
 
+import itertools
 import socket
 import threading
 
@@ -28,23 +29,21 @@ MECHUNITS = {"left": "ROB_L", "right": "ROB_R"}
 #: The PC's EGM ports are handed out from below Linux's ephemeral range (32768 up): a port
 #: the OS picks for a socket bound to port 0 (the peers' own) is never one of them, so none
 #: is taken between being found free and the backend binding it.
-_PORTS_FROM, _PORTS_TO = 20000, 32000
-_next_port = [_PORTS_FROM]
+_PORT_RANGE = range(20000, 32000)
+_ports = itertools.cycle(_PORT_RANGE)
 
 
 def free_udp_port() -> int:
     """A UDP port free on loopback now and outside the ephemeral range (the backend binds it a
     moment later); each call gives another one."""
-    for _ in range(_PORTS_TO - _PORTS_FROM):
-        port = _next_port[0]
-        _next_port[0] = _PORTS_FROM + (port + 1 - _PORTS_FROM) % (_PORTS_TO - _PORTS_FROM)
+    for port in itertools.islice(_ports, len(_PORT_RANGE)):
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             try:
                 s.bind(("127.0.0.1", port))
             except OSError:
                 continue
             return port
-    raise RuntimeError(f"no free UDP port in {_PORTS_FROM}-{_PORTS_TO}")
+    raise RuntimeError(f"no free UDP port in {_PORT_RANGE.start}-{_PORT_RANGE.stop - 1}")
 
 
 class FakeYumiController:
