@@ -157,6 +157,11 @@ class DivergenceConfig:
         0.0, 50.0, "an overlap shorter than this is a crossing, not a shared stretch"
     )
     merge_widths: float = bounded(0.0, 50.0, "divergence points closer than this are one")
+    parting_run_widths: float = bounded(
+        0.0,
+        200.0,
+        "a parting counts after the two traces ran together this far (0: partings are off)",
+    )
     density_radius_widths: float = bounded(
         1.0, 100.0, "rho(d) counts the cables within this radius of d (r)"
     )

@@ -102,6 +102,11 @@ divergence:
   min_overlap_widths: 3.0
   # divergence points closer than this are one [0..50]
   merge_widths: 3.0
+  # Besides the hierarchy's one point per unresolved trace: where it parts from a trace it
+  # ran with for this far and, right there, runs onto a third trace or onto cable no trace
+  # covers (a switch of cables). 6 widths: README, "How well the divergence points mark ..."
+  # a parting counts after the two traces ran together this far (0: partings are off) [0..200]
+  parting_run_widths: 6.0
   # rho(d) counts the cables within this radius of d (r) [1..100]
   density_radius_widths: 8.0
   # 4, not 3: with 3, most points of tiers 3 and 4 were clusters (the paper's robot pushed

@@ -3,22 +3,31 @@
 Every trace that did not pair up (phase 1, :mod:`app.perception.pairing`) is compared with one
 other trace, chosen hierarchically:
 
-(a) a trace that ends at this trace's start connector: the two ran over the same cable from
-    that connector, one in each direction, so they overlap from it until one of them left;
+(a) a trace that ends at this trace's start connector (at a connector, or back at a connector
+    of its own hub): the two ran over the same cable from that connector, one in each
+    direction, so they overlap from it until one of them left;
 (b) else a resolved pair that shares a connector with it (this trace ended on the pair's
     cable): they overlap up to that connector, back to where this trace joined;
 (c) else the trace with the largest overlap with it: where this trace ran onto it (had left
-    its own cable) or, if they share the start, where they went apart.
+    its own cable) or, if they share the start, where they went apart. Where the other trace
+    simply ends there, they did not part, and the next largest overlap is taken.
 
 The divergence point is where the two go from overlapping (closer than ``overlap_widths``) to
-apart. Each point is reported once, with the traces involved, and classified by the local
-density rho(d): the number of distinct cables passing within ``density_radius_widths`` of
-it (each cable is traced from both ends: half the traces that pass there).
-rho >= ``cluster_min_cables`` is a cable cluster (Cluster Dilation); fewer is a tangential
-crossing (Divergence Push).
+apart.
 
-Not here yet (issue 3): the Cable Distance Transform, its ridges, and the push and dilation
-plans.
+The hierarchy gives one point per unresolved trace, and the comparison it picks often marks
+where the *other* trace went wrong. So, besides it, the *partings* of the unresolved trace are
+points (unless ``parting_run_widths`` is 0): where it and another trace, after running together
+for at least ``parting_run_widths``, go apart while the unresolved trace, right there, runs onto
+a third trace or onto cable that no other trace covers: the signature of a trace switching
+cables. (Two traces on two cables that touch side by side for a while also part, each staying
+on its own cable, and with its partner trace beside it: no third trace joins.)
+
+Each point is reported once, with the traces involved, and classified by the local density
+rho(d): the number of distinct cables passing within ``density_radius_widths`` of it (each
+cable is traced from both ends: half the traces that pass there). rho >=
+``cluster_min_cables`` is a cable cluster (Cluster Dilation); fewer is a tangential crossing
+(Divergence Push). The motion plans for the points are :mod:`app.perception.motion_plans`'.
 """
 
 from __future__ import annotations
@@ -54,17 +63,18 @@ class _PathIndex:
     """Nearest-point queries against paths, one k-d tree per path, built once."""
 
     def __init__(self) -> None:
-        self._trees: dict[int, cKDTree] = {}
+        # Keyed by the array's id; the array is kept with its tree so that the id cannot be
+        # reused by another array while the index lives.
+        self._trees: dict[int, tuple[np.ndarray, cKDTree]] = {}
 
     def near(self, path: np.ndarray, other: np.ndarray, tol: float) -> np.ndarray:
         """For each point of ``path``: is it within ``tol`` of ``other``?"""
         if len(other) == 0 or len(path) == 0:
             return np.zeros(len(path), bool)
         key = id(other)
-        tree = self._trees.get(key)
-        if tree is None:
-            tree = self._trees[key] = cKDTree(other)
-        dist, _ = tree.query(path, k=1, distance_upper_bound=tol)
+        if key not in self._trees:
+            self._trees[key] = (other, cKDTree(other))
+        dist, _ = self._trees[key][1].query(path, k=1, distance_upper_bound=tol)
         return np.isfinite(dist)
 
 
@@ -102,6 +112,7 @@ def find_divergence_points(
     docstring. ``width_px`` is the measured cable width (image pixels)."""
     tol = cfg.overlap_widths * width_px
     min_run = max(2, int(cfg.min_overlap_widths * width_px / 3.0))  # paths are ~3 px apart
+    run_len = cfg.parting_run_widths * width_px / 3.0
     resolved = [c for c in cables if c.resolved]
     in_pair = {t for c in resolved for t in c.traces}
     by_end: dict[int, list[int]] = {}
@@ -119,7 +130,7 @@ def find_divergence_points(
         for j in by_end.get(t.start_connector, []):
             if j == i:
                 continue
-            k = _first_departure(_near(t.path, traces[j].path[::-1], tol), min_run)
+            k = _first_departure(_near(t.path, traces[j].path, tol), min_run)
             if k is not None:
                 point = (t.path[k], j)
                 break
@@ -133,27 +144,71 @@ def find_divergence_points(
                     break
         # (c) the trace it overlaps most.
         if point is None:
-            best = None
+            ranked = []
             for j, other in enumerate(traces):
                 if j == i or len(other.path) < 2:
                     continue
                 near = _near(t.path, other.path, tol)
                 runs = [r for r in _runs(near) if r[1] - r[0] >= min_run]
-                if not runs:
-                    continue
-                longest = max(runs, key=lambda r: r[1] - r[0])
-                if best is None or longest[1] - longest[0] > best[0]:
-                    best = (longest[1] - longest[0], longest, j)
-            if best is not None:
-                (s, e), j = best[1], best[2]
+                if runs:
+                    longest = max(runs, key=lambda r: r[1] - r[0])
+                    ranked.append((longest[1] - longest[0], j, longest))
+            for _, j, (s, e) in sorted(ranked, key=lambda c: (-c[0], c[1])):
                 # Where this trace ran onto the other one (it left its own cable there); or,
-                # when they share this trace's start, where they went apart.
+                # when they share this trace's start, where they went apart. Where the other
+                # trace ends (or starts) there, they did not part: the next one is compared.
                 k = s if s > min_run else e - 1
+                if not _inside(traces[j].path, t.path[k], min_run):
+                    continue
                 if 0 < k < len(t.path) - 1:
                     point = (t.path[k], j)
+                break
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
+        if run_len > 0:
+            found.extend(_partings(i, traces, _near, tol, min_run, run_len))
     return classify_points(_merge(found, cfg.merge_widths * width_px), traces, width_px, cfg)
+
+
+def _inside(path: np.ndarray, xy: np.ndarray, margin: int) -> bool:
+    """Is the point of ``path`` nearest ``xy`` at least ``margin`` points from both its ends?"""
+    there = int(np.argmin(np.linalg.norm(path - xy, axis=1)))
+    return margin <= there < len(path) - margin
+
+
+def _partings(i: int, traces: Sequence[Trace], near, tol: float, min_run: int, run_len: float):
+    """The partings of trace ``i`` that look like a switch of cables (module docstring), as
+    ``(xy, i, j)`` with ``j`` the trace it parted from. Lengths are in path points
+    (``min_run``: the shortest shared stretch, 3 widths).
+
+    "Right there" is within ``2 * min_run`` of the parting for a third trace that starts to
+    overlap (at a shallow crossing the joining trace comes within reach a little before the
+    parted one goes out of it), and the next ``3 * min_run`` for cable no trace covers."""
+    path = traces[i].path
+    overlaps: dict[int, np.ndarray] = {}
+    covered = np.zeros(len(path), bool)  # points of trace i that some other trace overlaps
+    joins: list[tuple[int, int]] = []  # (index, trace) where a trace starts overlapping
+    for m, other in enumerate(traces):
+        if m == i or len(other.path) < 2:
+            continue
+        flags = near(path, other.path, tol)
+        overlaps[m] = flags
+        covered |= flags
+        joins.extend((s, m) for s, e in _runs(flags) if s > 0 and e - s >= min_run)
+    out = []
+    for j, flags in overlaps.items():
+        other = traces[j].path
+        for s, e in _runs(flags):
+            k = e - 1  # the last point the two share
+            if e - s < run_len or not min_run <= k < len(path) - min_run:
+                continue
+            if not _inside(other, path[k], min_run):
+                continue  # the other trace ends there: they did not part
+            onto_third = any(abs(q - k) <= 2 * min_run and n != j for q, n in joins)
+            onto_bare = not covered[k + 1 : k + 1 + 3 * min_run].any()
+            if onto_third or onto_bare:
+                out.append((np.asarray(path[k], np.float64), i, j))
+    return out
 
 
 def _merge(found, radius: float):

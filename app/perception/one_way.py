@@ -22,7 +22,7 @@ import numpy as np
 from app.config import DivergenceConfig
 from app.perception.divergence import DivergencePoint, classify_points
 from app.perception.pairing import CableResult
-from app.perception.types import Connector, Hub, Trace
+from app.perception.types import Connector, Hub, StopReason, Trace
 
 
 def one_way_starts(connectors: Sequence[Connector], hubs: Sequence[Hub]) -> list[Connector]:
@@ -45,7 +45,7 @@ def one_way_cables(traces: Sequence[Trace]) -> list[CableResult]:
         CableResult(
             id=k,
             connectors=(t.start_connector, t.end_connector),
-            resolved=t.end_connector is not None,
+            resolved=t.stop is StopReason.CONNECTOR,
             path=t.path,
             stop=t.stop,
             traces=(k,),
@@ -61,7 +61,7 @@ def stop_triggers(
     found: list[tuple[np.ndarray, int, int]] = []
     radius = cfg.density_radius_widths * width_px
     for i, t in enumerate(traces):
-        if t.end_connector is not None or len(t.path) < 2:
+        if t.stop is StopReason.CONNECTOR or len(t.path) < 2:
             continue
         end = np.asarray(t.path[-1], dtype=np.float64)
         best: tuple[float, int] | None = None

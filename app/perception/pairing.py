@@ -87,7 +87,8 @@ def merge_pair_paths(a: np.ndarray, b: np.ndarray, agree_px: float) -> np.ndarra
 
 def pair_traces(traces: Sequence[Trace], agree_px: float) -> list[CableResult]:
     """Resolved pairs once (their two traces merged where closer than ``agree_px``), then every
-    other trace from its start (in connector order)."""
+    other trace from its start (in connector order). Only traces that stopped at a connector
+    pair up (one back at its own hub names that hub's connector, and went wrong)."""
     by_start = {t.start_connector: i for i, t in enumerate(traces)}
     pairs: list[tuple[int, ...]] = []
     used: set[int] = set()
@@ -95,7 +96,8 @@ def pair_traces(traces: Sequence[Trace], agree_px: float) -> list[CableResult]:
         j = by_start.get(t.end_connector) if t.end_connector is not None else None
         if i in used or j is None or j == i:
             continue
-        if traces[j].end_connector == t.start_connector:
+        ends_at_connector = t.stop is traces[j].stop is StopReason.CONNECTOR
+        if ends_at_connector and traces[j].end_connector == t.start_connector:
             pairs.append((i, j))
             used.update((i, j))
     singles = [(i,) for i in range(len(traces)) if i not in used]

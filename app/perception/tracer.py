@@ -413,7 +413,7 @@ class CableTracer:
                 if j >= 0 and j != connector.id:
                     if self._same_hub(connector, j) and not cfg.same_hub_pairs:
                         # Cables run from hub to hub: back at its own hub, the trace went wrong.
-                        return self._result(connector, points, StopReason.HUB, None)
+                        return self._result(connector, points, StopReason.OWN_HUB, j)
                     return self._result(connector, points, StopReason.CONNECTOR, j)
                 hub = self._label_at(self._hub_labels, x, y)
                 if hub >= 0:

@@ -24,6 +24,9 @@ class StopReason(StrEnum):
 
     CONNECTOR = "connector"  # reached another connector: the cable's partner, if all went well
     HUB = "hub"  # ran into a hub away from any connector
+    # back at a connector of the hub it started from, which ``end_connector`` names; cables
+    # run from hub to hub (unless the config says otherwise), so the trace went wrong
+    OWN_HUB = "own_hub"
     IMAGE_EDGE = "image_edge"  # left the picture
     LOST = "lost"  # no cable ahead, not even across a short gap
     LOOP = "loop"  # came back to where it had been, heading the same way

@@ -231,7 +231,9 @@ def test_a_trace_back_at_its_own_hub_is_not_a_pair_unless_configured(cfg):
     strict = perceive(scene.image, cfg)
     assert len(strict.connectors) == 2
     assert not any(c.resolved for c in strict.cables)
-    assert all(t.stop is StopReason.HUB for t in strict.traces)
+    # Each trace is back at the hub it started from, at the other connector: named, not paired.
+    assert all(t.stop is StopReason.OWN_HUB for t in strict.traces)
+    assert sorted((t.start_connector, t.end_connector) for t in strict.traces) == [(0, 1), (1, 0)]
     lenient_cfg = dataclasses.replace(
         cfg, tracer=dataclasses.replace(cfg.tracer, same_hub_pairs=True)
     )
