@@ -124,6 +124,14 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         perception_s_per_cable=float(np.mean(per_cable)) if per_cable else None,
         wall_s=result.wall_s,
         steps=len(result.steps),
+        # Step by step (the image before each primitive, and the last one): the percent
+        # correct, the resolved pairs perception found, and the primitive that followed.
+        percent_by_step=[s.percent for s in result.steps],
+        resolved_pairs_by_step=[sum(c.resolved for c in s.result.cables) for s in result.steps],
+        primitive_by_step=[
+            s.action.primitive.value if s.action and s.action.primitive else None
+            for s in result.steps
+        ],
     )
     return row
 

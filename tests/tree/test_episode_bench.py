@@ -74,3 +74,39 @@ def test_each_finished_trial_is_on_disk_before_the_next_one_runs(tmp_path, monke
     bench_module.run_episode_bench(["1"], 3, "none", 0, 1, tmp_path)
     assert seen_on_disk == [0, 1, 2]
     assert len(json.loads((tmp_path / "trials.json").read_text())) == 3
+
+
+def test_a_trial_records_its_episode_step_by_step(monkeypatch):
+    """trials.json has, per step, the percent correct, the resolved pairs and the primitive
+    that followed (None at the last image)."""
+    from types import SimpleNamespace
+
+    import app.tree.sim_episode as sim_episode
+    from app.tree.episode import EpisodeResult, StepRecord
+    from app.tree.episode_bench import run_trial
+    from app.tree.episode_state import EndReason, EpisodeEnd, Primitive
+
+    def step(index, percent, resolved, primitive):
+        result = SimpleNamespace(
+            cables=[SimpleNamespace(resolved=r) for r in resolved], timing_s={"total": 0.4}
+        )
+        action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
+        score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
+        return StepRecord(index, None, result, score, action, "", 1.0)
+
+    steps = [
+        step(0, 60.0, [True, False, False], Primitive.PUSH),
+        step(1, 75.5, [True, True], Primitive.DILATION),
+        step(2, 70.0, [True, False, False], None),
+    ]
+    episode = EpisodeResult(steps, EpisodeEnd(EndReason.NO_ACTION, "nothing to try"), 3.0, 9.0)
+    scene = {"cables": 2, "crossings": 12, "tangential_crossings": 2}
+    monkeypatch.setattr(
+        sim_episode, "run_sim_episode", lambda *a, **k: SimpleNamespace(result=episode, scene=scene)
+    )
+    row = run_trial(trial_specs(["1"], 1, "none", 0)[0])
+    assert row["percent_by_step"] == [60.0, 75.5, 70.0]
+    assert row["resolved_pairs_by_step"] == [1, 2, 1]
+    assert row["primitive_by_step"] == ["push", "dilation", None]
+    assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
+    json.dumps(row)
