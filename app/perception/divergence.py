@@ -187,14 +187,16 @@ def _partings(i: int, traces: Sequence[Trace], near, tol: float, min_run: int, r
     path = traces[i].path
     overlaps: dict[int, np.ndarray] = {}
     covered = np.zeros(len(path), bool)  # points of trace i that some other trace overlaps
-    joins: list[tuple[int, int]] = []  # (index, trace) where a trace starts overlapping
+    # (index, trace) where a trace starts to overlap for at least run_len: i follows its cable
+    # from there on (a shorter overlap is a crossing cable passing over i)
+    joins: list[tuple[int, int]] = []
     for m, other in enumerate(traces):
         if m == i or len(other.path) < 2:
             continue
         flags = near(path, other.path, tol)
         overlaps[m] = flags
         covered |= flags
-        joins.extend((s, m) for s, e in _runs(flags) if s > 0 and e - s >= min_run)
+        joins.extend((s, m) for s, e in _runs(flags) if s > 0 and e - s >= run_len)
     out = []
     for j, flags in overlaps.items():
         other = traces[j].path
