@@ -4,6 +4,11 @@ For every trace that starts at a true cable end but does not follow its cable to
 *departure* is the point of the true cable where the trace left it (the end of the prefix the
 §3 walk credits). A departure is *caught* when a divergence point lies within
 ``3 * cable_width_px`` of it. A divergence point is *false* when no departure lies that near.
+
+Only a trace's first departure counts. A trace that went wrong can switch cables again later,
+and a point there marks a real switch that the measure calls false: ``false_at_later_switch``
+counts those (a later switch is where the true cable nearest the trace changes, reading only
+the trace's points that lie on one cable and clear of every other).
 """
 
 from __future__ import annotations
@@ -11,9 +16,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from app.evaluation.ground_truth import SceneGroundTruth
-from app.evaluation.metric import followed_length, start_radius_px
+from app.evaluation.metric import (
+    followed_length,
+    match_tolerance_px,
+    resample_polyline,
+    start_radius_px,
+)
 from app.perception.pipeline import PerceptionResult
 
 CATCH_WIDTHS = 3.0
@@ -25,6 +36,7 @@ class DivergenceScore:
     caught: int  # of those, with a divergence point within CATCH_WIDTHS widths
     points: int  # divergence points reported
     false_points: int  # of those, with no departure within CATCH_WIDTHS widths
+    false_at_later_switch: int = 0  # of those, within CATCH_WIDTHS widths of a later switch
 
 
 def _point_at_length(path: np.ndarray, length: float) -> np.ndarray:
@@ -33,10 +45,39 @@ def _point_at_length(path: np.ndarray, length: float) -> np.ndarray:
     return path[min(int(np.searchsorted(cum, length)), len(path) - 1)]
 
 
+def switch_points(
+    gt: SceneGroundTruth, path: np.ndarray, trees: list[cKDTree] | None = None
+) -> np.ndarray:
+    """Where ``path`` goes from one true cable to another: midway between its last point on
+    the old one and its first on the new one, reading only points within the match tolerance
+    of one cable and more than twice that from every other. (k, 2) image pixels. ``trees``:
+    k-d trees of the true cables' paths (built here when not given)."""
+    tol = match_tolerance_px(gt.cable_width_px)
+    q = resample_polyline(np.asarray(path, np.float64))
+    if len(q) < 2 or len(gt.cables) < 2:
+        return np.zeros((0, 2))
+    trees = trees or [cKDTree(resample_polyline(c.path)) for c in gt.cables]
+    dist = np.stack([t.query(q)[0] for t in trees], axis=1)
+    order = np.sort(dist, axis=1)
+    on_one = (order[:, 0] <= tol) & (order[:, 1] > 2 * tol)
+    labels = np.where(on_one, np.argmin(dist, axis=1), -1)
+    out, last, last_k = [], -1, -1
+    for k, label in enumerate(labels):
+        if label < 0:
+            continue
+        if last >= 0 and label != last:
+            out.append(0.5 * (q[last_k] + q[k]))
+        last, last_k = label, k
+    return np.array(out, np.float64).reshape(-1, 2)
+
+
 def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> DivergenceScore:
     """Departures of the traces of ``result`` from their true cables, against its points."""
     r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
-    departures = []
+    reach = CATCH_WIDTHS * gt.cable_width_px
+    trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
+    departures: list[np.ndarray] = []
+    later: list[np.ndarray] = []  # switches of wrong traces after their first departure
     for trace in result.traces:
         if len(trace.path) < 2:
             continue
@@ -51,14 +92,21 @@ def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> Divergen
         length = float(np.linalg.norm(np.diff(true_path, axis=0), axis=1).sum())
         followed = followed_length(true_path, trace.path, gt.cable_width_px, gt.px_per_cm)
         if followed < 0.98 * length:
-            departures.append(_point_at_length(true_path, followed))
+            departure = _point_at_length(true_path, followed)
+            departures.append(departure)
+            switches = switch_points(gt, trace.path, trees)
+            later.extend(p for p in switches if np.linalg.norm(p - departure) > reach)
     points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
-    reach = CATCH_WIDTHS * gt.cable_width_px
     deps = np.array(departures, np.float64).reshape(-1, 2)
     if len(deps) and len(points):
         d = np.linalg.norm(deps[:, None, :] - points[None, :, :], axis=2)
         caught = int((d.min(axis=1) <= reach).sum())
-        false_points = int((d.min(axis=0) > reach).sum())
+        false = d.min(axis=0) > reach
     else:
-        caught, false_points = 0, len(points)
-    return DivergenceScore(len(deps), caught, len(points), false_points)
+        caught, false = 0, np.ones(len(points), bool)
+    at_switch = 0
+    if false.any() and later:
+        sw = np.array(later, np.float64)
+        d = np.linalg.norm(sw[:, None, :] - points[false][None, :, :], axis=2)
+        at_switch = int((d.min(axis=0) <= reach).sum())
+    return DivergenceScore(len(deps), caught, len(points), int(false.sum()), at_switch)

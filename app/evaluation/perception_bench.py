@@ -5,9 +5,10 @@ project's own test-scene generator (app/scenes/synthetic.py), traces each with t
 perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
 table: percent correct (mean and standard deviation), scenes with every connector found (no
 missing, no invented one), cables fully correct, hallucinated paths, how well the divergence
-points mark where traces go wrong (app/evaluation/divergence_score.py), how many of them got a
-motion plan, and time per cable by stage, with the share the analysis (pairing, divergence
-points, plans) adds to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the
+points mark where traces go wrong (app/evaluation/divergence_score.py; of the false points,
+those at a later switch of a trace already wrong), how many of them got a motion plan, and
+time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
+to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the
 generator's smooth or wild cables (tight hairpins and teardrops). Optional ``samples_dir``
 adds a row for a folder of foreign scenes (image + JSON pairs).
 """
@@ -55,6 +56,7 @@ class RowStats:
     departures: int = 0
     caught: int = 0
     false_points: int = 0
+    false_at_later_switch: int = 0
     points: int = 0
     plans_made: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
@@ -78,6 +80,7 @@ class RowStats:
         self.departures += div.departures
         self.caught += div.caught
         self.false_points += div.false_points
+        self.false_at_later_switch += div.false_at_later_switch
         self.points += len(result.divergence_points)
         self.plans_made += sum(not isinstance(p, NoPlan) for p in result.plans)
         for stage in STAGES:
@@ -122,11 +125,12 @@ def _synthetic_scene(
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
-        "hallucinated | crossings | departures caught | false points/scene | plans made | "
+        "hallucinated | crossings | departures caught | false points/scene | "
+        "false at a later switch | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
         "analysis / part 1 | seg s/image | mask IoU |"
     )
-    lines = [head, "|" + "---|" * 18]
+    lines = [head, "|" + "---|" * 19]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -136,6 +140,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
             f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
+            f"{r.false_at_later_switch}/{r.false_points} | "
             f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "

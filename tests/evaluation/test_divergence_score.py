@@ -1,0 +1,73 @@
+"""Issue 3's measure: departures caught by divergence points, false points, and the false
+points that mark a later switch of a trace already wrong."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from app.evaluation.divergence_score import score_divergence, switch_points
+from app.evaluation.ground_truth import SceneGroundTruth
+
+WIDTH = 6.0
+
+
+def _line(y: float) -> list[list[float]]:
+    return [[float(x), y] for x in range(100, 1101, 2)]
+
+
+def _truth() -> SceneGroundTruth:
+    """Three straight cables along x, 60 px apart."""
+    cables = [
+        {"id": k, "path": _line(y), "connectors": [[100.0, y], [1100.0, y]], "length_px": 1000.0}
+        for k, y in enumerate((200.0, 260.0, 320.0))
+    ]
+    doc = {
+        "width": 1200,
+        "height": 500,
+        "px_per_cm": 10.0,
+        "cable_width_px": WIDTH,
+        "cables": cables,
+        "hubs": [],
+        "crossings": 0,
+        "tangential_crossings": 0,
+    }
+    return SceneGroundTruth.from_dict(doc)
+
+
+def _switching_trace() -> np.ndarray:
+    """On cable 0 to x = 400, across to cable 1 by x = 430, on it to x = 700, across to
+    cable 2 by x = 730, on it to the end."""
+    return np.array(
+        [[x, 200.0] for x in range(100, 401, 3)]
+        + [[x, 260.0] for x in range(430, 701, 3)]
+        + [[x, 320.0] for x in range(730, 1101, 3)],
+        np.float64,
+    )
+
+
+def test_switches_are_where_the_nearest_cable_changes():
+    switches = switch_points(_truth(), _switching_trace())
+    assert len(switches) == 2
+    # Midway across each change of cable.
+    np.testing.assert_allclose(switches, [[415.0, 230.0], [715.0, 290.0]], atol=WIDTH)
+
+
+def test_a_point_at_a_later_switch_is_false_but_counted_apart():
+    gt = _truth()
+    trace = SimpleNamespace(path=_switching_trace())
+    right = SimpleNamespace(path=np.array(_line(260.0), np.float64))  # cable 1, all of it
+
+    def points(*xys):
+        return [SimpleNamespace(xy=xy) for xy in xys]
+
+    result = SimpleNamespace(
+        traces=[trace, right], divergence_points=points((402.0, 200.0), (715.0, 290.0), (900, 50))
+    )
+    score = score_divergence(gt, result)
+    assert (score.departures, score.caught, score.points) == (1, 1, 3)
+    assert score.false_points == 2 and score.false_at_later_switch == 1
+    # No points: nothing caught, nothing false.
+    empty = score_divergence(gt, SimpleNamespace(traces=[trace], divergence_points=[]))
+    assert (empty.caught, empty.false_points, empty.false_at_later_switch) == (0, 0, 0)
