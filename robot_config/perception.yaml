@@ -104,7 +104,7 @@ divergence:
   merge_widths: 3.0
   # Besides the hierarchy's one point per unresolved trace: where it parts from a trace it
   # ran with for this far and, right there, runs onto a third trace or onto cable no trace
-  # covers (a switch of cables). 6 widths: README, "How well the divergence points mark ..."
+  # covers (a switch of cables). Measured with and without: README, "Measured" (the analysis)
   # a parting counts after the two traces ran together this far (0: partings are off) [0..200]
   parting_run_widths: 6.0
   # rho(d) counts the cables within this radius of d (r) [1..100]

@@ -71,11 +71,20 @@ class _PathIndex:
         """For each point of ``path``: is it within ``tol`` of ``other``?"""
         if len(other) == 0 or len(path) == 0:
             return np.zeros(len(path), bool)
+        dist, _ = self._tree(other).query(path, k=1, distance_upper_bound=tol)
+        return np.isfinite(dist)
+
+    def inside(self, other: np.ndarray, xy: np.ndarray, margin: int) -> bool:
+        """Is the point of ``other`` nearest ``xy`` at least ``margin`` points from both its
+        ends (not where ``other`` starts or stops)?"""
+        _, there = self._tree(other).query(xy, k=1)
+        return margin <= int(there) < len(other) - margin
+
+    def _tree(self, other: np.ndarray) -> cKDTree:
         key = id(other)
         if key not in self._trees:
             self._trees[key] = (other, cKDTree(other))
-        dist, _ = self._trees[key][1].query(path, k=1, distance_upper_bound=tol)
-        return np.isfinite(dist)
+        return self._trees[key][1]
 
 
 def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
@@ -120,17 +129,20 @@ def find_divergence_points(
         if t.end_connector is not None:
             by_end.setdefault(t.end_connector, []).append(i)
     index = _PathIndex()
-    _near = index.near
     found: list[tuple[np.ndarray, int, int]] = []
     for i, t in enumerate(traces):
         if i in in_pair or len(t.path) < 2:
             continue
+        # Where this trace overlaps each other trace, computed once for every rule below.
+        overlaps = {
+            j: index.near(t.path, other.path, tol) for j, other in enumerate(traces) if j != i
+        }
         point = None
-        # (a) a trace that ends at this one's start: compare with it, reversed.
+        # (a) a trace that ends at this one's start: compare with it.
         for j in by_end.get(t.start_connector, []):
             if j == i:
                 continue
-            k = _first_departure(_near(t.path, traces[j].path, tol), min_run)
+            k = _first_departure(overlaps[j], min_run)
             if k is not None:
                 point = (t.path[k], j)
                 break
@@ -138,17 +150,16 @@ def find_divergence_points(
         if point is None and t.end_connector is not None:
             for c in resolved:
                 if t.end_connector in c.connectors:
-                    k = _last_arrival(_near(t.path, c.path, tol), min_run)
+                    k = _last_arrival(index.near(t.path, c.path, tol), min_run)
                     if k is not None:
                         point = (t.path[k], c.traces[0])
                     break
         # (c) the trace it overlaps most.
         if point is None:
             ranked = []
-            for j, other in enumerate(traces):
-                if j == i or len(other.path) < 2:
+            for j, near in overlaps.items():
+                if len(traces[j].path) < 2:
                     continue
-                near = _near(t.path, other.path, tol)
                 runs = [r for r in _runs(near) if r[1] - r[0] >= min_run]
                 if runs:
                     longest = max(runs, key=lambda r: r[1] - r[0])
@@ -158,7 +169,7 @@ def find_divergence_points(
                 # when they share this trace's start, where they went apart. Where the other
                 # trace ends (or starts) there, they did not part: the next one is compared.
                 k = s if s > min_run else e - 1
-                if not _inside(traces[j].path, t.path[k], min_run):
+                if not index.inside(traces[j].path, t.path[k], min_run):
                     continue
                 if 0 < k < len(t.path) - 1:
                     point = (t.path[k], j)
@@ -166,35 +177,33 @@ def find_divergence_points(
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
-            found.extend(_partings(i, traces, _near, tol, min_run, run_len))
+            found.extend(_partings(i, traces, overlaps, index, min_run, run_len))
     return classify_points(_merge(found, cfg.merge_widths * width_px), traces, width_px, cfg)
 
 
-def _inside(path: np.ndarray, xy: np.ndarray, margin: int) -> bool:
-    """Is the point of ``path`` nearest ``xy`` at least ``margin`` points from both its ends?"""
-    there = int(np.argmin(np.linalg.norm(path - xy, axis=1)))
-    return margin <= there < len(path) - margin
-
-
-def _partings(i: int, traces: Sequence[Trace], near, tol: float, min_run: int, run_len: float):
+def _partings(
+    i: int,
+    traces: Sequence[Trace],
+    overlaps: dict[int, np.ndarray],
+    index: _PathIndex,
+    min_run: int,
+    run_len: float,
+):
     """The partings of trace ``i`` that look like a switch of cables (module docstring), as
-    ``(xy, i, j)`` with ``j`` the trace it parted from. Lengths are in path points
-    (``min_run``: the shortest shared stretch, 3 widths).
+    ``(xy, i, j)`` with ``j`` the trace it parted from. ``overlaps``: for each other trace, which
+    points of trace ``i`` it overlaps. Lengths are in path points (``min_run``: the shortest
+    shared stretch, 3 widths).
 
     "Right there" is within ``2 * min_run`` of the parting for a third trace that starts to
     overlap (at a shallow crossing the joining trace comes within reach a little before the
     parted one goes out of it), and the next ``3 * min_run`` for cable no trace covers."""
     path = traces[i].path
-    overlaps: dict[int, np.ndarray] = {}
+    overlaps = {m: flags for m, flags in overlaps.items() if len(traces[m].path) >= 2}
     covered = np.zeros(len(path), bool)  # points of trace i that some other trace overlaps
     # (index, trace) where a trace starts to overlap for at least run_len: i follows its cable
     # from there on (a shorter overlap is a crossing cable passing over i)
     joins: list[tuple[int, int]] = []
-    for m, other in enumerate(traces):
-        if m == i or len(other.path) < 2:
-            continue
-        flags = near(path, other.path, tol)
-        overlaps[m] = flags
+    for m, flags in overlaps.items():
         covered |= flags
         joins.extend((s, m) for s, e in _runs(flags) if s > 0 and e - s >= run_len)
     out = []
@@ -204,7 +213,7 @@ def _partings(i: int, traces: Sequence[Trace], near, tol: float, min_run: int, r
             k = e - 1  # the last point the two share
             if e - s < run_len or not min_run <= k < len(path) - min_run:
                 continue
-            if not _inside(other, path[k], min_run):
+            if not index.inside(other, path[k], min_run):
                 continue  # the other trace ends there: they did not part
             onto_third = any(abs(q - k) <= 2 * min_run and n != j for q, n in joins)
             onto_bare = not covered[k + 1 : k + 1 + 3 * min_run].any()

@@ -96,8 +96,10 @@ def pair_traces(traces: Sequence[Trace], agree_px: float) -> list[CableResult]:
         j = by_start.get(t.end_connector) if t.end_connector is not None else None
         if i in used or j is None or j == i:
             continue
-        ends_at_connector = t.stop is traces[j].stop is StopReason.CONNECTOR
-        if ends_at_connector and traces[j].end_connector == t.start_connector:
+        both_at_connectors = (
+            t.stop is StopReason.CONNECTOR and traces[j].stop is StopReason.CONNECTOR
+        )
+        if both_at_connectors and traces[j].end_connector == t.start_connector:
             pairs.append((i, j))
             used.update((i, j))
     singles = [(i,) for i in range(len(traces)) if i not in used]

@@ -5,10 +5,10 @@ app/perception/divergence.py is seen on its own."""
 from __future__ import annotations
 
 import dataclasses
-import itertools
 
 import numpy as np
 
+from app.evaluation.metric import resample_polyline
 from app.perception.divergence import find_divergence_points
 from app.perception.pairing import pair_traces
 from app.perception.types import StopReason, Trace
@@ -18,12 +18,7 @@ WIDTH = 6.0  # the cable width, pixels
 
 def _polyline(*corners: tuple[float, float]) -> np.ndarray:
     """The polyline through ``corners``, one point every 3 px."""
-    out = [np.asarray(corners[0], np.float64)]
-    for a, b in itertools.pairwise(corners):
-        a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / 3.0)))
-        out.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
-    return np.array(out)
+    return resample_polyline(np.array(corners, np.float64), 3.0)
 
 
 def _on_line(x0: float, x1: float, y_at, *more: tuple[float, float]) -> np.ndarray:
