@@ -17,6 +17,15 @@ pybullet's position motors, so the arms push cables and carry objects through co
 - A bimanual motion (:meth:`PybulletBackend.start_bimanual`) drives both arms so in the same
   physics steps; it ends SUCCESS when both are at their goals and EXECUTION_FAILURE as soon as
   either fails, both arms then holding where they are.
+- Free space: once no cable link or object has moved more than ``cell.yaml``'s
+  ``simulation.rest_motion_m`` over ``rest_window_s`` of physics steps taken with the robot
+  clear of everything, and for as long as no moving robot link's box comes within
+  ``free_space_clearance_m`` of another body's and no gripper holds anything, steps pass
+  without physics: a moving arm is set to its trajectory's target, the rest stays where it
+  rests, and the clock goes on (:attr:`PybulletBackend.skipped_s` adds the time up). A
+  physics step would have left the resting cables as they are; this one costs nothing. Near
+  anything, with an object in hand, and for the grippers' own moves, every step is simulated;
+  anything added to the world (a dropped object) needs the rest check again.
 - :meth:`PybulletBackend.cancel` holds the measured pose. Nothing moves but in
   :meth:`PybulletBackend.step` (and in the blocking :meth:`PybulletBackend.set_gripper`),
   which advances the physics on the world's clock (:meth:`PybulletBackend.now_s`).
@@ -147,6 +156,18 @@ class PybulletBackend(RobotBackend):
             "right": controller_to_chain(rob.park_right_rad),
             "left": controller_to_chain(rob.park_left_rad),
         }
+        sim = world.cell.simulation
+        #: cell.yaml's ``simulation.free_space_clearance_m`` (0: physics in every step)
+        self.free_space_clearance_m = sim.free_space_clearance_m
+        self._rest_motion_m = sim.rest_motion_m
+        self._rest_window_steps = max(1, round(sim.rest_window_s / self._dt))
+        # the rest check's window: (world revision at its start, the movable bodies' centres
+        # then, physics steps since); and the world revision at which it was last found at rest
+        self._rest_window: tuple[int, np.ndarray, int] | None = None
+        self._rest_revision = -1
+        self._gripping: set[str] = set()
+        #: simulated seconds that passed without physics (:meth:`_free_space`), for benchmarks
+        self.skipped_s = 0.0
         self._active: tuple[JointTrajectory, ...] | None = None
         self._started_at = 0.0
         self._outcome: MotionOutcome | None = None
@@ -198,6 +219,7 @@ class PybulletBackend(RobotBackend):
         self._drive_arm(arm, q, np.zeros(7))
 
     def _drive_fingers(self, arm: str, opening_m: float) -> None:
+        self._gripping.discard(arm)
         for j, force in zip(self._finger_idx[arm], self._finger_force, strict=True):
             p.setJointMotorControl2(
                 self._body,
@@ -217,6 +239,7 @@ class PybulletBackend(RobotBackend):
         gripper's force control): a velocity motor closing fast, capped at that force, so
         that the solver pushes with the whole force (a position motor limited to the finger
         speed gets only as much as its few iterations build up, a couple of newtons)."""
+        self._gripping.add(arm)
         for j in self._finger_idx[arm]:
             p.setJointMotorControl2(
                 self._body,
@@ -306,17 +329,69 @@ class PybulletBackend(RobotBackend):
         self._active = None
         self._outcome = outcome
 
-    def _physics_step(self) -> None:
+    def _free_space(self) -> bool:
+        """Whether the next step may pass without physics: the cables and objects were found
+        at rest (:meth:`_note_rest`) and nothing has changed since, no gripper holds
+        anything, and no moving robot link comes within ``free_space_clearance_m`` of another
+        body (their bounding boxes: cables, objects, the table, hubs), so that nothing can
+        touch. A clearance of 0 turns it off."""
+        if self.free_space_clearance_m <= 0.0 or self._gripping:
+            return False
+        if self._rest_revision != self.world.revision:
+            return False
+        return self.world.robot_clear(self.free_space_clearance_m)
+
+    def _note_rest(self) -> None:
+        """After a physics step with the robot clear of everything: count it into
+        the current window of ``rest_window_s``; at the window's end, the world is at rest if
+        no cable link or object centre moved ``rest_motion_m`` over it (it jitters by far
+        less; something pushed, sliding or falling moves more). A step with the robot near
+        them, or a change from outside, starts the window again."""
+        if self.free_space_clearance_m <= 0.0:
+            return
+        world = self.world
+        if not world.robot_clear(self.free_space_clearance_m):
+            self._rest_window = None
+            return
+        window = self._rest_window
+        if window is None or world.revision != window[0] + window[2] + 1:
+            self._rest_window = (world.revision, world.movable_positions(), 0)
+            return
+        revision, positions, steps = window
+        if steps + 1 < self._rest_window_steps:
+            self._rest_window = (revision, positions, steps + 1)
+            return
+        moved = np.linalg.norm(world.movable_positions() - positions, axis=1)
+        if len(moved) == 0 or float(moved.max()) < self._rest_motion_m:
+            self._rest_revision = world.revision
+        self._rest_window = None
+
+    def _physics_step(self, may_skip: bool = True) -> None:
         """One physics step, the active motion's targets set for the end of it, and the
         motion's progress checked after it (each arm's, for a bimanual motion: it ends when
-        both arms are at their goals, and fails, holding both, as soon as one fails)."""
+        both arms are at their goals, and fails, holding both, as soon as one fails).
+
+        In free space (:meth:`_free_space`, unless ``may_skip`` is False) the step passes
+        without physics: the moving arms are set to their targets, the rest of the world stays
+        as it is (as a step would leave it), and the clock goes on."""
         active = self._active
+        skip = may_skip and self._free_space()
         if active is not None:
             t_next = self.now_s() + self._dt - self._started_at
             for traj in active:
                 q, qd = self._target(traj, t_next)
                 self._drive_arm(traj.arm, q, qd)
-        self.world.step(self._dt)
+                if skip:
+                    for j, v, w in zip(self._arm_idx[traj.arm], q, qd, strict=True):
+                        p.resetJointState(
+                            self._body, j, float(v), float(w), physicsClientId=self._client
+                        )
+        if skip:
+            self.world.advance_clock(self._dt)
+            self.skipped_s += self._dt
+        else:
+            self.world.step(self._dt)
+            self._note_rest()
         if active is None:
             return
         elapsed = self.now_s() - self._started_at
@@ -386,7 +461,7 @@ class PybulletBackend(RobotBackend):
         pending = set(targets)
         t0 = self.now_s()
         while pending and self.now_s() - t0 < self.gripper_timeout_s:
-            self._physics_step()
+            self._physics_step(may_skip=False)  # the fingers move by the physics only
             for arm in sorted(pending):
                 target = targets[arm]
                 fingers = self._finger_positions(arm)

@@ -86,10 +86,13 @@ def sim_benchmark(seed: int) -> list[tuple[str, float]]:
         outcome = execute_plan(backend, plan)
         wall_s = time.perf_counter() - t_wall0
         sim_s = backend.now_s() - t_sim0
+        free_s = inner.skipped_s
         path_xy = np.array([[x_m, -_PUSH_HALF_M], [x_m, _PUSH_HALF_M]])
         moved = displacement_by_distance(before, world.all_cable_points(), path_xy)
         if not outcome.ok:
             log.warning("the benchmark push ended early: %s", outcome.message)
+        # The idle scene with physics in every step (free space would skip it all).
+        inner.free_space_clearance_m = 0.0
         t0 = time.perf_counter()
         backend.step(_IDLE_S)
         idle_s = time.perf_counter() - t0
@@ -104,10 +107,12 @@ def sim_benchmark(seed: int) -> list[tuple[str, float]]:
         ("push: simulated time, s", sim_s),
         ("push: wall time, s", wall_s),
         ("push: real-time factor (simulated / wall)", sim_s / wall_s),
+        ("push: of its simulated time, in free space (no physics), s", free_s),
+        ("push: real-time factor of the physics steps alone", (sim_s - free_s) / wall_s),
         ("push: completed (1 yes, 0 no)", float(outcome.ok)),
         ("push: largest cable displacement within 3 cm of its path, mm", 1000 * moved[0]),
         ("push: largest cable displacement 3-10 cm from its path, mm", 1000 * moved[1]),
         ("push: largest cable displacement beyond 10 cm, mm", 1000 * moved[2]),
-        ("idle scene: real-time factor (simulated / wall)", _IDLE_S / idle_s),
+        ("idle scene, physics in every step: real-time factor", _IDLE_S / idle_s),
         ("capture_image 1920x1080, s", capture_s),
     ]

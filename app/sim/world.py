@@ -250,6 +250,10 @@ class SimWorld:
         self.distractors: list[SimObject] = []
         self.robot: int | None = None
         self.sim_time_s = 0.0
+        # Counts what changes the world's dynamics: physics steps and bodies added. A backend
+        # that skips steps while the world is at rest re-checks that rest when it changed.
+        self.revision = 0
+        self._moving_links: list[int] | None = None
         tb = cell.table
         half = [tb.size_x_m / 2, tb.size_y_m / 2, tb.thickness_m / 2]
         self.table = self._static_box(
@@ -322,6 +326,7 @@ class SimWorld:
                 )
         self._couple_fingers(body, joints)
         self.robot = body
+        self.revision += 1
         return body
 
     def _couple_fingers(self, body: int, joints: dict[str, tuple[int, float, float]]) -> None:
@@ -359,6 +364,7 @@ class SimWorld:
         z = self.cell.table.surface_z_m + h.height_m / 2
         body = self._static_box(half, [hub.x_m, hub.y_m, z], h.colour_rgb, collide=True)
         self.hubs.append((hub, body))
+        self.revision += 1
         return body
 
     def _nearest_hub(self, xy: np.ndarray) -> int:
@@ -381,6 +387,7 @@ class SimWorld:
             if _polyline_length(pts) < 4 * cab.link_length_m:
                 raise WorldError("a cable centreline is shorter than 4 links")
             self.cables.append(self._add_chain(pts))
+        self.revision += 1
         logger.debug("laid %d cables, %d links", len(self.cables), self.n_links)
 
     @property
@@ -548,6 +555,7 @@ class SimWorld:
         )
         obj = SimObject(spec, body)
         self.distractors.append(obj)
+        self.revision += 1
         return obj
 
     def drop_object(self, spec: ObjectSpec) -> SimObject:
@@ -569,6 +577,7 @@ class SimWorld:
         p.changeDynamics(body, -1, lateralFriction=ob.lateral_friction, physicsClientId=c)
         obj = SimObject(spec, body)
         self.objects.append(obj)
+        self.revision += 1
         return obj
 
     def object_pose(self, obj: SimObject) -> tuple[np.ndarray, np.ndarray]:
@@ -583,6 +592,52 @@ class SimWorld:
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
         self.sim_time_s += n * self.cell.simulation.timestep_s
+        self.revision += n
+
+    def advance_clock(self, seconds: float) -> None:
+        """Let ``seconds`` pass without a physics step: for a world whose movable bodies are at
+        rest and untouched (see :meth:`at_rest`), which a step would leave as they are."""
+        self.sim_time_s += seconds
+
+    def _movable_bodies(self) -> list[int]:
+        """The bodies the physics moves, but the robot: cable links and foreground objects."""
+        return [b for cab in self.cables for b in cab.links] + [o.body for o in self.objects]
+
+    def movable_positions(self) -> np.ndarray:
+        """(n, 3) centres of the cable links and foreground objects, in a fixed order."""
+        c = self.client
+        bodies = self._movable_bodies()
+        return np.array(
+            [p.getBasePositionAndOrientation(b, physicsClientId=c)[0] for b in bodies]
+        ).reshape(-1, 3)
+
+    def robot_clear(self, clearance_m: float) -> bool:
+        """Whether no moving robot link's bounding box, grown by ``clearance_m``, overlaps any
+        other body's (pybullet's broadphase boxes: cables, objects, the table, hubs, anything
+        added); True without a robot. The fixed base is left out: it stands where it stands."""
+        if self.robot is None:
+            return True
+        c, body = self.client, self.robot
+        for k in self._moving_robot_links():
+            lo, hi = p.getAABB(body, k, physicsClientId=c)
+            hits = p.getOverlappingObjects(
+                [v - clearance_m for v in lo], [v + clearance_m for v in hi], physicsClientId=c
+            )
+            if hits and any(b != body for b, _ in hits):
+                return False
+        return True
+
+    def _moving_robot_links(self) -> list[int]:
+        """The robot's links with a joint that moves between them and the base."""
+        if self._moving_links is None:
+            c, body = self.client, self.robot
+            moving: list[int] = []
+            for k in range(p.getNumJoints(body, physicsClientId=c)):
+                info = p.getJointInfo(body, k, physicsClientId=c)
+                if info[2] != p.JOINT_FIXED or info[16] in moving:
+                    moving.append(k)
+            self._moving_links = moving
+        return self._moving_links
 
     def settle(self) -> None:
         """Simulate the configured settle time."""
