@@ -23,9 +23,10 @@ pybullet's position motors, so the arms push cables and carry objects through co
   ``free_space_clearance_m`` of another body's and no gripper holds anything, steps pass
   without physics: a moving arm is set to its trajectory's target, the rest stays where it
   rests, and the clock goes on (:attr:`PybulletBackend.skipped_s` adds the time up). A
-  physics step would have left the resting cables as they are; this one costs nothing. Near
-  anything, with an object in hand, and for the grippers' own moves, every step is simulated;
-  anything added to the world (a dropped object) needs the rest check again.
+  physics step would have left the resting cables as they are; this one costs nothing. The
+  grippers open and close so too, at the finger speed. Near anything and with an object in
+  hand every step is simulated; anything added to the world (a dropped object) needs the rest
+  check again.
 - :meth:`PybulletBackend.cancel` holds the measured pose. Nothing moves but in
   :meth:`PybulletBackend.step` (and in the blocking :meth:`PybulletBackend.set_gripper`),
   which advances the physics on the world's clock (:meth:`PybulletBackend.now_s`).
@@ -461,7 +462,10 @@ class PybulletBackend(RobotBackend):
         pending = set(targets)
         t0 = self.now_s()
         while pending and self.now_s() - t0 < self.gripper_timeout_s:
-            self._physics_step(may_skip=False)  # the fingers move by the physics only
+            if self._free_space():
+                self._move_fingers_freely({arm: targets[arm] for arm in pending})
+            else:
+                self._physics_step(may_skip=False)
             for arm in sorted(pending):
                 target = targets[arm]
                 fingers = self._finger_positions(arm)
@@ -483,6 +487,19 @@ class PybulletBackend(RobotBackend):
                 f"{self.gripper_timeout_s} s",
             )
         return MotionOutcome.success()
+
+    def _move_fingers_freely(self, targets: Mapping[str, float]) -> None:
+        """One step of free space for the grippers: each finger set at most the finger speed's
+        worth nearer its target, the clock on (see :meth:`_free_space`)."""
+        reach = self.finger_speed_m_s * self._dt
+        for arm, target in targets.items():
+            for j, x in zip(self._finger_idx[arm], self._finger_positions(arm), strict=True):
+                move = float(np.clip(target - x, -reach, reach))
+                arrives = abs(target - x) <= reach
+                speed = 0.0 if arrives else float(np.sign(move)) * self.finger_speed_m_s
+                p.resetJointState(self._body, j, x + move, speed, physicsClientId=self._client)
+        self.world.advance_clock(self._dt)
+        self.skipped_s += self._dt
 
     def joint_state(self) -> dict[str, np.ndarray]:
         self._check_open()

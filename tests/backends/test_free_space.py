@@ -117,3 +117,16 @@ def test_a_clearance_of_zero_runs_the_physics_in_every_step(
     assert sim.execute(traj).ok
     sim.step(0.3)
     assert sim.skipped_s == 0.0
+
+
+def test_a_gripper_opens_in_free_space_at_the_finger_speed(
+    sim: PybulletBackend, kin: YumiKinematics, cfg: RobotConfig, cell: CellConfig
+) -> None:
+    traj = _move_to(kin, cfg, kin.arm_joints("right"), (0.45, -0.1, cell.table.surface_z_m + 0.12))
+    assert sim.execute(traj).ok
+    skipped, t0 = sim.skipped_s, sim.now_s()
+    assert sim.set_gripper("right", 0.02).ok
+    took = sim.now_s() - t0
+    assert sim.skipped_s - skipped == pytest.approx(took)
+    assert took == pytest.approx(0.02 / sim.finger_speed_m_s, abs=0.02)
+    assert sim.gripper_state()["right"] == pytest.approx(0.02, abs=sim.gripper_tolerance_m)
