@@ -121,8 +121,8 @@ simulation:
   # simulated time to settle the cables, and again after the objects are dropped [0..10]
   settle_time_s: 1.0
   # free space: once no cable link or object has moved rest_motion_m over rest_window_s (at
-  # rest: they jitter by far less), and while no robot link's box comes within
-  # free_space_clearance_m of theirs, the robot's moves pass without physics (its arms set
+  # rest: they jitter by far less), and while no moving robot link's box comes within
+  # free_space_clearance_m of another body's, the robot's moves pass without physics (arms set
   # along their trajectories, the clock going on): a step would leave the resting cables as
   # they are. A clearance of 0 simulates every step. [0..0.5], [0.001..2], [0..0.01]
   free_space_clearance_m: 0.01

@@ -162,11 +162,12 @@ class PybulletBackend(RobotBackend):
         self.free_space_clearance_m = sim.free_space_clearance_m
         self._rest_motion_m = sim.rest_motion_m
         self._rest_window_steps = max(1, round(sim.rest_window_s / self._dt))
-        # the rest check's window: (world revision at its start, the movable bodies' centres
-        # then, physics steps since); and the world revision at which it was last found at rest
+        # the rest check's window: (world revision after its latest step, the movable bodies'
+        # centres at its start, its steps); and the world revision at which it last found rest
         self._rest_window: tuple[int, np.ndarray, int] | None = None
         self._rest_revision = -1
         self._gripping: set[str] = set()
+        self._finger_target: dict[str, float] = {}  # the opening each gripper is driven to
         #: simulated seconds that passed without physics (:meth:`_free_space`), for benchmarks
         self.skipped_s = 0.0
         self._active: tuple[JointTrajectory, ...] | None = None
@@ -221,6 +222,7 @@ class PybulletBackend(RobotBackend):
 
     def _drive_fingers(self, arm: str, opening_m: float) -> None:
         self._gripping.discard(arm)
+        self._finger_target[arm] = opening_m
         for j, force in zip(self._finger_idx[arm], self._finger_force, strict=True):
             p.setJointMotorControl2(
                 self._body,
@@ -355,28 +357,28 @@ class PybulletBackend(RobotBackend):
             self._rest_window = None
             return
         window = self._rest_window
-        if window is None or world.revision != window[0] + window[2] + 1:
+        if window is None or world.revision != window[0] + 1:  # new, or changed from outside
             self._rest_window = (world.revision, world.movable_positions(), 0)
             return
-        revision, positions, steps = window
+        _, positions, steps = window
         if steps + 1 < self._rest_window_steps:
-            self._rest_window = (revision, positions, steps + 1)
+            self._rest_window = (world.revision, positions, steps + 1)
             return
         moved = np.linalg.norm(world.movable_positions() - positions, axis=1)
         if len(moved) == 0 or float(moved.max()) < self._rest_motion_m:
             self._rest_revision = world.revision
         self._rest_window = None
 
-    def _physics_step(self, may_skip: bool = True) -> None:
+    def _physics_step(self) -> None:
         """One physics step, the active motion's targets set for the end of it, and the
         motion's progress checked after it (each arm's, for a bimanual motion: it ends when
         both arms are at their goals, and fails, holding both, as soon as one fails).
 
-        In free space (:meth:`_free_space`, unless ``may_skip`` is False) the step passes
-        without physics: the moving arms are set to their targets, the rest of the world stays
-        as it is (as a step would leave it), and the clock goes on."""
+        In free space (:meth:`_free_space`) the step passes without physics: the moving arms
+        are set to their targets, the fingers a step of the finger speed nearer theirs, the
+        rest of the world stays as it is (as a step would leave it), and the clock goes on."""
         active = self._active
-        skip = may_skip and self._free_space()
+        skip = self._free_space()
         if active is not None:
             t_next = self.now_s() + self._dt - self._started_at
             for traj in active:
@@ -388,6 +390,7 @@ class PybulletBackend(RobotBackend):
                             self._body, j, float(v), float(w), physicsClientId=self._client
                         )
         if skip:
+            self._move_fingers_freely()
             self.world.advance_clock(self._dt)
             self.skipped_s += self._dt
         else:
@@ -462,10 +465,7 @@ class PybulletBackend(RobotBackend):
         pending = set(targets)
         t0 = self.now_s()
         while pending and self.now_s() - t0 < self.gripper_timeout_s:
-            if self._free_space():
-                self._move_fingers_freely({arm: targets[arm] for arm in pending})
-            else:
-                self._physics_step(may_skip=False)
+            self._physics_step()
             for arm in sorted(pending):
                 target = targets[arm]
                 fingers = self._finger_positions(arm)
@@ -488,18 +488,18 @@ class PybulletBackend(RobotBackend):
             )
         return MotionOutcome.success()
 
-    def _move_fingers_freely(self, targets: Mapping[str, float]) -> None:
-        """One step of free space for the grippers: each finger set at most the finger speed's
-        worth nearer its target, the clock on (see :meth:`_free_space`)."""
+    def _move_fingers_freely(self) -> None:
+        """The fingers' part of a step in free space: each set at most the finger speed's
+        worth nearer the opening its gripper is driven to (the motors would move it so)."""
         reach = self.finger_speed_m_s * self._dt
-        for arm, target in targets.items():
+        for arm, target in self._finger_target.items():
             for j, x in zip(self._finger_idx[arm], self._finger_positions(arm), strict=True):
+                if x == target:
+                    continue
                 move = float(np.clip(target - x, -reach, reach))
                 arrives = abs(target - x) <= reach
                 speed = 0.0 if arrives else float(np.sign(move)) * self.finger_speed_m_s
                 p.resetJointState(self._body, j, x + move, speed, physicsClientId=self._client)
-        self.world.advance_clock(self._dt)
-        self.skipped_s += self._dt
 
     def joint_state(self) -> dict[str, np.ndarray]:
         self._check_open()

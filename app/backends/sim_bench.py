@@ -82,11 +82,11 @@ def sim_benchmark(seed: int) -> list[tuple[str, float]]:
         if not plan.ok:
             raise BackendError(f"benchmark push cannot be planned: {plan.outcome.message}")
         before = world.all_cable_points()
-        t_sim0, t_wall0 = backend.now_s(), time.perf_counter()
+        t_sim0, t_wall0, free0 = backend.now_s(), time.perf_counter(), inner.skipped_s
         outcome = execute_plan(backend, plan)
         wall_s = time.perf_counter() - t_wall0
         sim_s = backend.now_s() - t_sim0
-        free_s = inner.skipped_s
+        free_s = inner.skipped_s - free0
         path_xy = np.array([[x_m, -_PUSH_HALF_M], [x_m, _PUSH_HALF_M]])
         moved = displacement_by_distance(before, world.all_cable_points(), path_xy)
         if not outcome.ok:

@@ -151,8 +151,9 @@ class SimulationConfig:
     gravity_m_s2: float = field(metadata=bounds(0.0, 20.0))
     settle_time_s: float = field(metadata=bounds(0.0, 10.0))
     free_space_clearance_m: float = field(metadata=bounds(0.0, 0.5))
-    """While the cables and objects are at rest and every robot link is farther than this from
-    them, the pybullet backend lets time pass without physics (0: always simulate)."""
+    """While the cables and objects are at rest and every moving robot link's box is farther
+    than this from every other body's, the pybullet backend lets time pass without physics (0:
+    always simulate)."""
     rest_window_s: float = field(metadata=bounds(0.001, 2.0))
     rest_motion_m: float = field(metadata=bounds(0.0, 0.01))
     """The cables and objects are at rest when none moved this far over ``rest_window_s``."""

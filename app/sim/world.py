@@ -596,7 +596,8 @@ class SimWorld:
 
     def advance_clock(self, seconds: float) -> None:
         """Let ``seconds`` pass without a physics step: for a world whose movable bodies are at
-        rest and untouched (see :meth:`at_rest`), which a step would leave as they are."""
+        rest and untouched (the pybullet backend's free space), which a step would leave as
+        they are."""
         self.sim_time_s += seconds
 
     def _movable_bodies(self) -> list[int]:
