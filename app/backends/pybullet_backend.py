@@ -167,7 +167,8 @@ class PybulletBackend(RobotBackend):
         self._rest_window: tuple[int, np.ndarray, int] | None = None
         self._rest_revision = -1
         self._gripping: set[str] = set()
-        self._finger_target: dict[str, float] = {}  # the opening each gripper is driven to
+        # the grippers a running gripper command still moves, and their openings
+        self._finger_moves: dict[str, float] = {}
         #: simulated seconds that passed without physics (:meth:`_free_space`), for benchmarks
         self.skipped_s = 0.0
         self._active: tuple[JointTrajectory, ...] | None = None
@@ -222,7 +223,6 @@ class PybulletBackend(RobotBackend):
 
     def _drive_fingers(self, arm: str, opening_m: float) -> None:
         self._gripping.discard(arm)
-        self._finger_target[arm] = opening_m
         for j, force in zip(self._finger_idx[arm], self._finger_force, strict=True):
             p.setJointMotorControl2(
                 self._body,
@@ -375,8 +375,9 @@ class PybulletBackend(RobotBackend):
         both arms are at their goals, and fails, holding both, as soon as one fails).
 
         In free space (:meth:`_free_space`) the step passes without physics: the moving arms
-        are set to their targets, the fingers a step of the finger speed nearer theirs, the
-        rest of the world stays as it is (as a step would leave it), and the clock goes on."""
+        are set to their targets, the fingers a gripper command moves a step of the finger
+        speed nearer theirs, the rest of the world stays as it is (as a step would leave it),
+        and the clock goes on."""
         active = self._active
         skip = self._free_space()
         if active is not None:
@@ -465,7 +466,11 @@ class PybulletBackend(RobotBackend):
         pending = set(targets)
         t0 = self.now_s()
         while pending and self.now_s() - t0 < self.gripper_timeout_s:
-            self._physics_step()
+            self._finger_moves = {arm: targets[arm] for arm in pending}
+            try:
+                self._physics_step()
+            finally:
+                self._finger_moves = {}
             for arm in sorted(pending):
                 target = targets[arm]
                 fingers = self._finger_positions(arm)
@@ -489,13 +494,11 @@ class PybulletBackend(RobotBackend):
         return MotionOutcome.success()
 
     def _move_fingers_freely(self) -> None:
-        """The fingers' part of a step in free space: each set at most the finger speed's
-        worth nearer the opening its gripper is driven to (the motors would move it so)."""
+        """The fingers' part of a step in free space: those of each gripper a gripper command
+        moves set at most the finger speed's worth nearer its opening (as the motors would)."""
         reach = self.finger_speed_m_s * self._dt
-        for arm, target in self._finger_target.items():
+        for arm, target in self._finger_moves.items():
             for j, x in zip(self._finger_idx[arm], self._finger_positions(arm), strict=True):
-                if x == target:
-                    continue
                 move = float(np.clip(target - x, -reach, reach))
                 arrives = abs(target - x) <= reach
                 speed = 0.0 if arrives else float(np.sign(move)) * self.finger_speed_m_s
