@@ -71,33 +71,57 @@ def switch_points(
     return np.array(out, np.float64).reshape(-1, 2)
 
 
-def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> DivergenceScore:
-    """Departures of the traces of ``result`` from their true cables, against its points."""
+@dataclass(frozen=True)
+class Departure:
+    """Where a trace left its true cable: the point, the true cable (its index in the ground
+    truth), that cable's path as the trace ran along it (reversed when the trace started at its
+    second end), and how far along that path the trace followed it (px)."""
+
+    point: np.ndarray
+    cable: int
+    true_path: np.ndarray
+    followed_px: float
+    trace_path: np.ndarray
+
+
+def departures(gt: SceneGroundTruth, result: PerceptionResult) -> list[Departure]:
+    """The first departure of every trace of ``result`` that starts at a true cable end (within
+    the metric's start radius) and does not follow its cable to the end (98% of it)."""
     r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
-    reach = CATCH_WIDTHS * gt.cable_width_px
-    trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
-    departures: list[np.ndarray] = []
-    later: list[np.ndarray] = []  # switches of wrong traces after their first departure
+    out: list[Departure] = []
     for trace in result.traces:
         if len(trace.path) < 2:
             continue
         start = trace.path[0]
-        ends = [(c, rev) for c in gt.cables for rev in (False, True)]
-        dists = [np.linalg.norm((c.path[-1] if rev else c.path[0]) - start) for c, rev in ends]
-        k = int(np.argmin(dists)) if dists else -1
-        if k < 0 or dists[k] > r_start:
+        ends = [(k, rev) for k in range(len(gt.cables)) for rev in (False, True)]
+        dists = [
+            np.linalg.norm((gt.cables[k].path[-1] if rev else gt.cables[k].path[0]) - start)
+            for k, rev in ends
+        ]
+        i = int(np.argmin(dists)) if dists else -1
+        if i < 0 or dists[i] > r_start:
             continue
-        cable, rev = ends[k]
-        true_path = cable.path[::-1] if rev else cable.path
+        k, rev = ends[i]
+        true_path = gt.cables[k].path[::-1] if rev else gt.cables[k].path
         length = float(np.linalg.norm(np.diff(true_path, axis=0), axis=1).sum())
         followed = followed_length(true_path, trace.path, gt.cable_width_px, gt.px_per_cm)
         if followed < 0.98 * length:
-            departure = _point_at_length(true_path, followed)
-            departures.append(departure)
-            switches = switch_points(gt, trace.path, trees)
-            later.extend(p for p in switches if np.linalg.norm(p - departure) > reach)
+            point = _point_at_length(true_path, followed)
+            out.append(Departure(point, k, true_path, followed, np.asarray(trace.path)))
+    return out
+
+
+def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> DivergenceScore:
+    """Departures of the traces of ``result`` from their true cables, against its points."""
+    reach = CATCH_WIDTHS * gt.cable_width_px
+    trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
+    found = departures(gt, result)
+    later: list[np.ndarray] = []  # switches of wrong traces after their first departure
+    for dep in found:
+        switches = switch_points(gt, dep.trace_path, trees)
+        later.extend(p for p in switches if np.linalg.norm(p - dep.point) > reach)
     points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
-    deps = np.array(departures, np.float64).reshape(-1, 2)
+    deps = np.array([d.point for d in found], np.float64).reshape(-1, 2)
     if len(deps) and len(points):
         d = np.linalg.norm(deps[:, None, :] - points[None, :, :], axis=2)
         caught = int((d.min(axis=1) <= reach).sum())

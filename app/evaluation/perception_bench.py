@@ -6,7 +6,8 @@ perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, an
 table: percent correct (mean and standard deviation), scenes with every connector found (no
 missing, no invented one), cables fully correct, hallucinated paths, how well the divergence
 points mark where traces go wrong (app/evaluation/divergence_score.py; of the false points,
-those at a later switch of a trace already wrong), how many of them got a motion plan, and
+those at a later switch of a trace already wrong), the places where traces go wrong by their
+crossing angle (app/evaluation/departure_angles.py), how many points got a motion plan, and
 time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
 to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the
 generator's smooth or wild cables (tight hairpins and teardrops). Optional ``samples_dir``
@@ -26,6 +27,7 @@ import numpy as np
 
 from app.config import SEGMENTERS, PerceptionConfig, load_perception_config
 from app.errors import TraceError
+from app.evaluation.departure_angles import BIN_NAMES, angle_bin_counts, departure_angles
 from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
@@ -57,6 +59,8 @@ class RowStats:
     caught: int = 0
     false_points: int = 0
     false_at_later_switch: int = 0
+    # departures by the crossing angle where they happen, in the bins of departure_angles
+    departure_angle_counts: list[int] = field(default_factory=lambda: [0] * len(BIN_NAMES))
     points: int = 0
     plans_made: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
@@ -81,6 +85,8 @@ class RowStats:
         self.caught += div.caught
         self.false_points += div.false_points
         self.false_at_later_switch += div.false_at_later_switch
+        for i, n in enumerate(angle_bin_counts(departure_angles(gt, result))):
+            self.departure_angle_counts[i] += n
         self.points += len(result.divergence_points)
         self.plans_made += sum(not isinstance(p, NoPlan) for p in result.plans)
         for stage in STAGES:
@@ -126,11 +132,13 @@ def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
         "hallucinated | crossings | departures caught | false points/scene | "
-        "false at a later switch | plans made | "
+        "false at a later switch | departures by crossing angle ("
+        + " / ".join(BIN_NAMES)
+        + ") | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
         "analysis / part 1 | seg s/image | mask IoU |"
     )
-    lines = [head, "|" + "---|" * 19]
+    lines = [head, "|" + "---|" * 20]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -141,6 +149,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
+            f"{'/'.join(str(n) for n in r.departure_angle_counts)} | "
             f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "
