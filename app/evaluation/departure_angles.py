@@ -73,6 +73,18 @@ def departure_angles(gt: SceneGroundTruth, result: PerceptionResult) -> list[flo
     return [departure_angle(gt, dep) for dep in departures(gt, result)]
 
 
+def caught_departure_angles(gt: SceneGroundTruth, result: PerceptionResult) -> list[float | None]:
+    """The crossing angles of the departures that a divergence point of ``result`` catches
+    (one within ``CATCH_WIDTHS`` widths, as issue 3's measure counts them)."""
+    reach = CATCH_WIDTHS * gt.cable_width_px
+    points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
+    out: list[float | None] = []
+    for dep in departures(gt, result):
+        if len(points) and float(np.min(np.linalg.norm(points - dep.point, axis=1))) <= reach:
+            out.append(departure_angle(gt, dep))
+    return out
+
+
 def angle_bin_counts(angles: Sequence[float | None]) -> tuple[int, ...]:
     """How many angles fall in each bin of ``BIN_NAMES``."""
     counts = [0] * len(BIN_NAMES)

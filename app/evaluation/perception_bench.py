@@ -27,7 +27,12 @@ import numpy as np
 
 from app.config import SEGMENTERS, PerceptionConfig, load_perception_config
 from app.errors import TraceError
-from app.evaluation.departure_angles import BIN_NAMES, angle_bin_counts, departure_angles
+from app.evaluation.departure_angles import (
+    BIN_NAMES,
+    angle_bin_counts,
+    caught_departure_angles,
+    departure_angles,
+)
 from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
@@ -61,6 +66,8 @@ class RowStats:
     false_at_later_switch: int = 0
     # departures by the crossing angle where they happen, in the bins of departure_angles
     departure_angle_counts: list[int] = field(default_factory=lambda: [0] * len(BIN_NAMES))
+    # of those, the ones a divergence point catches
+    caught_angle_counts: list[int] = field(default_factory=lambda: [0] * len(BIN_NAMES))
     points: int = 0
     plans_made: int = 0
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
@@ -87,6 +94,8 @@ class RowStats:
         self.false_at_later_switch += div.false_at_later_switch
         for i, n in enumerate(angle_bin_counts(departure_angles(gt, result))):
             self.departure_angle_counts[i] += n
+        for i, n in enumerate(angle_bin_counts(caught_departure_angles(gt, result))):
+            self.caught_angle_counts[i] += n
         self.points += len(result.divergence_points)
         self.plans_made += sum(not isinstance(p, NoPlan) for p in result.plans)
         for stage in STAGES:
@@ -128,12 +137,17 @@ def _synthetic_scene(
     return scene.image, scene.ground_truth
 
 
+def _by_angle(caught: list[int], departures: list[int]) -> str:
+    """``caught/departures`` per angle bin, the bins separated by commas."""
+    return ", ".join(f"{c}/{n}" for c, n in zip(caught, departures, strict=True))
+
+
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
         "hallucinated | crossings | departures caught | false points/scene | "
-        "false at a later switch | departures by crossing angle ("
-        + " / ".join(BIN_NAMES)
+        "false at a later switch | departures caught, by crossing angle ("
+        + ", ".join(BIN_NAMES)
         + ") | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
         "analysis / part 1 | seg s/image | mask IoU |"
@@ -149,7 +163,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
-            f"{'/'.join(str(n) for n in r.departure_angle_counts)} | "
+            f"{_by_angle(r.caught_angle_counts, r.departure_angle_counts)} | "
             f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "

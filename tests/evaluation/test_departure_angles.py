@@ -12,6 +12,7 @@ import pytest
 from app.evaluation.departure_angles import (
     BIN_NAMES,
     angle_bin_counts,
+    caught_departure_angles,
     departure_angles,
 )
 from app.evaluation.ground_truth import SceneGroundTruth
@@ -119,3 +120,23 @@ def test_angles_fall_in_their_bins() -> None:
         "≥45°": 2,
         "none near": 2,
     }
+
+
+def test_only_departures_near_a_divergence_point_count_as_caught() -> None:
+    a, b = _crossing(60.0)
+    gt = _truth([a, b])
+    switched = np.concatenate([a[a[:, 0] <= 700.0], b[b[:, 0] > 700.0 + 1e-6]])
+    stopped = a[::-1][a[::-1][:, 0] >= 1000.0]  # from cable 0's far end, lost on open cable
+
+    def result(*points):
+        r = _result(switched, stopped)
+        r.divergence_points = [SimpleNamespace(xy=p) for p in points]
+        return r
+
+    angles = departure_angles(gt, result())
+    assert len(angles) == 2 and angles[0] == pytest.approx(60.0, abs=3.0) and angles[1] is None
+    assert caught_departure_angles(gt, result()) == []
+    near = caught_departure_angles(gt, result((702.0, 703.0)))
+    assert len(near) == 1 and near[0] == pytest.approx(60.0, abs=3.0)
+    assert caught_departure_angles(gt, result((1000.0, 702.0))) == [None]
+    assert caught_departure_angles(gt, result((702.0 + 4 * WIDTH, 703.0))) == []
