@@ -16,31 +16,13 @@ from app.evaluation.departure_angles import (
     departure_angles,
 )
 from app.evaluation.ground_truth import SceneGroundTruth
+from tests.evaluation.truth_docs import truth_of_paths
 
 WIDTH = 6.0
 
 
 def _truth(paths: list[np.ndarray]) -> SceneGroundTruth:
-    cables = [
-        {
-            "id": k,
-            "path": p.tolist(),
-            "connectors": [p[0].tolist(), p[-1].tolist()],
-            "length_px": float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()),
-        }
-        for k, p in enumerate(paths)
-    ]
-    doc = {
-        "width": 1400,
-        "height": 1400,
-        "px_per_cm": 10.0,
-        "cable_width_px": WIDTH,
-        "cables": cables,
-        "hubs": [],
-        "crossings": 0,
-        "tangential_crossings": 0,
-    }
-    return SceneGroundTruth.from_dict(doc)
+    return truth_of_paths(paths, WIDTH, (1400, 1400))
 
 
 def _segment(a, b, step: float = 2.0) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 
 from app.evaluation.divergence_score import score_divergence, switch_points
 from app.evaluation.ground_truth import SceneGroundTruth
+from tests.evaluation.truth_docs import truth_of_paths
 
 WIDTH = 6.0
 
@@ -19,21 +20,8 @@ def _line(y: float) -> list[list[float]]:
 
 def _truth() -> SceneGroundTruth:
     """Three straight cables along x, 60 px apart."""
-    cables = [
-        {"id": k, "path": _line(y), "connectors": [[100.0, y], [1100.0, y]], "length_px": 1000.0}
-        for k, y in enumerate((200.0, 260.0, 320.0))
-    ]
-    doc = {
-        "width": 1200,
-        "height": 500,
-        "px_per_cm": 10.0,
-        "cable_width_px": WIDTH,
-        "cables": cables,
-        "hubs": [],
-        "crossings": 0,
-        "tangential_crossings": 0,
-    }
-    return SceneGroundTruth.from_dict(doc)
+    lines = [np.array(_line(y), np.float64) for y in (200.0, 260.0, 320.0)]
+    return truth_of_paths(lines, WIDTH, (1200, 500))
 
 
 def _switching_trace() -> np.ndarray:
