@@ -21,6 +21,11 @@ def test_bench_prints_one_row_per_tier_and_writes_json(tmp_path):
     for r in data["rows"]:
         assert 0.0 <= r["percents"][0] <= 100.0
         assert r["stage_s_per_cable"]["total"][0] > 0.0
+        # Every departure falls in one crossing-angle bin, every caught one too.
+        assert sum(r["departure_angle_counts"]) == r["departures"]
+        assert sum(r["caught_angle_counts"]) == r["caught"]
+        pairs = zip(r["caught_angle_counts"], r["departure_angle_counts"], strict=True)
+        assert all(c <= n for c, n in pairs)
 
 
 def test_bench_wild_style_and_a_missing_samples_folder(tmp_path):
