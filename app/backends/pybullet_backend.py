@@ -167,8 +167,6 @@ class PybulletBackend(RobotBackend):
         self._rest_window: tuple[int, np.ndarray, int] | None = None
         self._rest_revision = -1
         self._gripping: set[str] = set()
-        # the grippers a running gripper command still moves, and their openings
-        self._finger_moves: dict[str, float] = {}
         #: simulated seconds that passed without physics (:meth:`_free_space`), for benchmarks
         self.skipped_s = 0.0
         self._active: tuple[JointTrajectory, ...] | None = None
@@ -369,15 +367,16 @@ class PybulletBackend(RobotBackend):
             self._rest_revision = world.revision
         self._rest_window = None
 
-    def _physics_step(self) -> None:
+    def _physics_step(self, finger_targets: Mapping[str, float] | None = None) -> None:
         """One physics step, the active motion's targets set for the end of it, and the
         motion's progress checked after it (each arm's, for a bimanual motion: it ends when
         both arms are at their goals, and fails, holding both, as soon as one fails).
+        ``finger_targets``: the openings of the grippers a gripper command is moving.
 
         In free space (:meth:`_free_space`) the step passes without physics: the moving arms
-        are set to their targets, the fingers a gripper command moves a step of the finger
-        speed nearer theirs, the rest of the world stays as it is (as a step would leave it),
-        and the clock goes on."""
+        are set to their targets, the fingers of ``finger_targets`` a step of the finger speed
+        nearer theirs, the rest of the world stays as it is (as a step would leave it), and the
+        clock goes on."""
         active = self._active
         skip = self._free_space()
         if active is not None:
@@ -391,7 +390,7 @@ class PybulletBackend(RobotBackend):
                             self._body, j, float(v), float(w), physicsClientId=self._client
                         )
         if skip:
-            self._move_fingers_freely()
+            self._move_fingers_freely(finger_targets or {})
             self.world.advance_clock(self._dt)
             self.skipped_s += self._dt
         else:
@@ -466,11 +465,7 @@ class PybulletBackend(RobotBackend):
         pending = set(targets)
         t0 = self.now_s()
         while pending and self.now_s() - t0 < self.gripper_timeout_s:
-            self._finger_moves = {arm: targets[arm] for arm in pending}
-            try:
-                self._physics_step()
-            finally:
-                self._finger_moves = {}
+            self._physics_step({arm: targets[arm] for arm in pending})
             for arm in sorted(pending):
                 target = targets[arm]
                 fingers = self._finger_positions(arm)
@@ -493,11 +488,11 @@ class PybulletBackend(RobotBackend):
             )
         return MotionOutcome.success()
 
-    def _move_fingers_freely(self) -> None:
-        """The fingers' part of a step in free space: those of each gripper a gripper command
-        moves set at most the finger speed's worth nearer its opening (as the motors would)."""
+    def _move_fingers_freely(self, targets: Mapping[str, float]) -> None:
+        """The fingers' part of a step in free space: those of each gripper in ``targets`` set
+        at most the finger speed's worth nearer its opening (as the motors would)."""
         reach = self.finger_speed_m_s * self._dt
-        for arm, target in self._finger_moves.items():
+        for arm, target in targets.items():
             for j, x in zip(self._finger_idx[arm], self._finger_positions(arm), strict=True):
                 move = float(np.clip(target - x, -reach, reach))
                 arrives = abs(target - x) <= reach

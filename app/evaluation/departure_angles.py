@@ -16,13 +16,18 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from app.evaluation.divergence_score import CATCH_WIDTHS, Departure, departures
+from app.evaluation.divergence_score import (
+    CATCH_WIDTHS,
+    Departure,
+    DivergenceScore,
+    departures,
+)
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.metric import resample_polyline
 from app.perception.pipeline import PerceptionResult
 
-#: Upper edges of the angle bins, degrees; the last bin is "no other stretch near".
-ANGLE_BIN_EDGES_DEG = (15.0, 30.0, 45.0, 90.01)
+#: Upper edges of the angle bins but the last, degrees; then "no other stretch near".
+ANGLE_BIN_EDGES_DEG = (15.0, 30.0, 45.0)
 BIN_NAMES = ("<15°", "15-30°", "30-45°", "≥45°", "none near")
 #: A cable's own stretch counts as another one this many widths along it from the departure.
 SELF_GAP_WIDTHS = 6.0
@@ -42,20 +47,31 @@ def _arc(path: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
 
 
-def departure_angle(gt: SceneGroundTruth, dep: Departure) -> float | None:
+class _TrueStretches:
+    """The scene's true cables, resampled, with their arc lengths and k-d trees (built once
+    per scene)."""
+
+    def __init__(self, gt: SceneGroundTruth) -> None:
+        self.paths = [resample_polyline(np.asarray(c.path, np.float64)) for c in gt.cables]
+        self.arcs = [_arc(p) for p in self.paths]
+        self.trees = [cKDTree(p) for p in self.paths]
+
+
+def _angle(gt: SceneGroundTruth, true: _TrueStretches, dep: Departure) -> float | None:
     """The crossing angle at ``dep`` in degrees (0-90), or None when no other true stretch
     lies within ``CATCH_WIDTHS`` widths of it."""
     w = gt.cable_width_px
-    reach = CATCH_WIDTHS * w
+    # The departure's own cable, resampled the way the trace ran along it.
     own = resample_polyline(np.asarray(dep.true_path, np.float64))
     own_arc = _arc(own)
     i_own = int(np.argmin(np.linalg.norm(own - dep.point, axis=1)))
     best: tuple[float, np.ndarray] | None = None
-    for k, cable in enumerate(gt.cables):
-        path = own if k == dep.cable else resample_polyline(np.asarray(cable.path, np.float64))
-        arc = own_arc if k == dep.cable else _arc(path)
-        near = cKDTree(path).query_ball_point(dep.point, reach)
-        for j in near:
+    for k in range(len(true.paths)):
+        if k == dep.cable:
+            path, arc, tree = own, own_arc, cKDTree(own)
+        else:
+            path, arc, tree = true.paths[k], true.arcs[k], true.trees[k]
+        for j in tree.query_ball_point(dep.point, CATCH_WIDTHS * w):
             if k == dep.cable and abs(arc[j] - own_arc[i_own]) <= SELF_GAP_WIDTHS * w:
                 continue
             d = float(np.linalg.norm(path[j] - dep.point))
@@ -68,21 +84,22 @@ def departure_angle(gt: SceneGroundTruth, dep: Departure) -> float | None:
     return float(np.degrees(np.arccos(cos)))
 
 
-def departure_angles(gt: SceneGroundTruth, result: PerceptionResult) -> list[float | None]:
-    """The crossing angle at every departure of ``result``'s traces (see the module)."""
-    return [departure_angle(gt, dep) for dep in departures(gt, result)]
+def departure_angles(
+    gt: SceneGroundTruth, result: PerceptionResult, found: Sequence[Departure] | None = None
+) -> list[float | None]:
+    """The crossing angle at every departure of ``result``'s traces (``found``, when they are
+    known already), in the same order (see the module)."""
+    found = departures(gt, result) if found is None else found
+    if not found:
+        return []
+    true = _TrueStretches(gt)
+    return [_angle(gt, true, dep) for dep in found]
 
 
-def caught_departure_angles(gt: SceneGroundTruth, result: PerceptionResult) -> list[float | None]:
-    """The crossing angles of the departures that a divergence point of ``result`` catches
-    (one within ``CATCH_WIDTHS`` widths, as issue 3's measure counts them)."""
-    reach = CATCH_WIDTHS * gt.cable_width_px
-    points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
-    out: list[float | None] = []
-    for dep in departures(gt, result):
-        if len(points) and float(np.min(np.linalg.norm(points - dep.point, axis=1))) <= reach:
-            out.append(departure_angle(gt, dep))
-    return out
+def caught_angles(angles: Sequence[float | None], score: DivergenceScore) -> list[float | None]:
+    """Of ``angles`` (one per departure, as :func:`departure_angles` gives them), those of the
+    departures ``score`` counts as caught by a divergence point."""
+    return [a for a, hit in zip(angles, score.caught_flags, strict=True) if hit]
 
 
 def angle_bin_counts(angles: Sequence[float | None]) -> tuple[int, ...]:

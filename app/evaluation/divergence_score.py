@@ -13,6 +13,7 @@ the trace's points that lie on one cable and clear of every other).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,11 +33,20 @@ CATCH_WIDTHS = 3.0
 
 @dataclass(frozen=True)
 class DivergenceScore:
-    departures: int  # traces that left their cable
-    caught: int  # of those, with a divergence point within CATCH_WIDTHS widths
+    # for each departure (a trace that left its cable, in :func:`departures`' order): whether a
+    # divergence point lies within CATCH_WIDTHS widths of it
+    caught_flags: tuple[bool, ...]
     points: int  # divergence points reported
     false_points: int  # of those, with no departure within CATCH_WIDTHS widths
     false_at_later_switch: int = 0  # of those, within CATCH_WIDTHS widths of a later switch
+
+    @property
+    def departures(self) -> int:
+        return len(self.caught_flags)
+
+    @property
+    def caught(self) -> int:
+        return sum(self.caught_flags)
 
 
 def _point_at_length(path: np.ndarray, length: float) -> np.ndarray:
@@ -75,12 +85,11 @@ def switch_points(
 class Departure:
     """Where a trace left its true cable: the point, the true cable (its index in the ground
     truth), that cable's path as the trace ran along it (reversed when the trace started at its
-    second end), and how far along that path the trace followed it (px)."""
+    second end), and the trace's path."""
 
     point: np.ndarray
     cable: int
     true_path: np.ndarray
-    followed_px: float
     trace_path: np.ndarray
 
 
@@ -107,15 +116,18 @@ def departures(gt: SceneGroundTruth, result: PerceptionResult) -> list[Departure
         followed = followed_length(true_path, trace.path, gt.cable_width_px, gt.px_per_cm)
         if followed < 0.98 * length:
             point = _point_at_length(true_path, followed)
-            out.append(Departure(point, k, true_path, followed, np.asarray(trace.path)))
+            out.append(Departure(point, k, true_path, np.asarray(trace.path)))
     return out
 
 
-def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> DivergenceScore:
-    """Departures of the traces of ``result`` from their true cables, against its points."""
+def score_divergence(
+    gt: SceneGroundTruth, result: PerceptionResult, found: Sequence[Departure] | None = None
+) -> DivergenceScore:
+    """Departures of the traces of ``result`` from their true cables (``found``, when they
+    are known already), against its points."""
     reach = CATCH_WIDTHS * gt.cable_width_px
     trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
-    found = departures(gt, result)
+    found = departures(gt, result) if found is None else found
     later: list[np.ndarray] = []  # switches of wrong traces after their first departure
     for dep in found:
         switches = switch_points(gt, dep.trace_path, trees)
@@ -124,13 +136,13 @@ def score_divergence(gt: SceneGroundTruth, result: PerceptionResult) -> Divergen
     deps = np.array([d.point for d in found], np.float64).reshape(-1, 2)
     if len(deps) and len(points):
         d = np.linalg.norm(deps[:, None, :] - points[None, :, :], axis=2)
-        caught = int((d.min(axis=1) <= reach).sum())
+        caught = tuple(bool(c) for c in d.min(axis=1) <= reach)
         false = d.min(axis=0) > reach
     else:
-        caught, false = 0, np.ones(len(points), bool)
+        caught, false = (False,) * len(deps), np.ones(len(points), bool)
     at_switch = 0
     if false.any() and later:
         sw = np.array(later, np.float64)
         d = np.linalg.norm(sw[:, None, :] - points[false][None, :, :], axis=2)
         at_switch = int((d.min(axis=0) <= reach).sum())
-    return DivergenceScore(len(deps), caught, len(points), int(false.sum()), at_switch)
+    return DivergenceScore(caught, len(points), int(false.sum()), at_switch)

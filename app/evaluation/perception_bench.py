@@ -30,10 +30,10 @@ from app.errors import TraceError
 from app.evaluation.departure_angles import (
     BIN_NAMES,
     angle_bin_counts,
-    caught_departure_angles,
+    caught_angles,
     departure_angles,
 )
-from app.evaluation.divergence_score import score_divergence
+from app.evaluation.divergence_score import departures, score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
@@ -87,14 +87,16 @@ class RowStats:
         self.hallucinated += score.hallucinated
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
-        div = score_divergence(gt, result)
+        found = departures(gt, result)
+        div = score_divergence(gt, result, found)
         self.departures += div.departures
         self.caught += div.caught
         self.false_points += div.false_points
         self.false_at_later_switch += div.false_at_later_switch
-        for i, n in enumerate(angle_bin_counts(departure_angles(gt, result))):
+        angles = departure_angles(gt, result, found)
+        for i, n in enumerate(angle_bin_counts(angles)):
             self.departure_angle_counts[i] += n
-        for i, n in enumerate(angle_bin_counts(caught_departure_angles(gt, result))):
+        for i, n in enumerate(angle_bin_counts(caught_angles(angles, div))):
             self.caught_angle_counts[i] += n
         self.points += len(result.divergence_points)
         self.plans_made += sum(not isinstance(p, NoPlan) for p in result.plans)

@@ -12,9 +12,10 @@ import pytest
 from app.evaluation.departure_angles import (
     BIN_NAMES,
     angle_bin_counts,
-    caught_departure_angles,
+    caught_angles,
     departure_angles,
 )
+from app.evaluation.divergence_score import score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth
 from tests.evaluation.truth_docs import truth_of_paths
 
@@ -114,6 +115,9 @@ def test_only_departures_near_a_divergence_point_count_as_caught() -> None:
         r = _result(switched, stopped)
         r.divergence_points = [SimpleNamespace(xy=p) for p in points]
         return r
+
+    def caught_departure_angles(gt, r):
+        return caught_angles(departure_angles(gt, r), score_divergence(gt, r))
 
     angles = departure_angles(gt, result())
     assert len(angles) == 2 and angles[0] == pytest.approx(60.0, abs=3.0) and angles[1] is None
