@@ -169,6 +169,24 @@ class DivergenceConfig:
 
 
 @dataclass(frozen=True)
+class UntracedConfig:
+    """Cable in the picture that no trace covers (app/perception/untraced.py)."""
+
+    cover_widths: float = bounded(
+        0.3, 5.0, "a trace covers the cable's centre line within this distance of it"
+    )
+    min_stretch_widths: float = bounded(
+        0.0, 100.0, "an uncovered stretch shorter than this is a skeleton's spur, not cable"
+    )
+    hub_margin_widths: float = bounded(
+        0.0, 50.0, "the skeleton within this distance of a hub or connector is not counted"
+    )
+    warn_share: float = bounded(
+        0.0, 1.0, "a warning says so when at least this share of the cable is untraced"
+    )
+
+
+@dataclass(frozen=True)
 class PlanConfig:
     """Motion plans in pixels: the Cable Distance Transform, its ridges, Divergence Push and
     Cluster Dilation (app/perception/cable_distance.py, push_plan.py, dilation_plan.py)."""
@@ -287,6 +305,7 @@ class PerceptionConfig:
     hubs: HubConfig
     tracer: TracerConfig
     divergence: DivergenceConfig
+    untraced: UntracedConfig
     plans: PlanConfig
     objects: ObjectsConfig
 

@@ -115,6 +115,18 @@ divergence:
   # rho(d) at least this is a cluster (tau_c) [2..50]
   cluster_min_cables: 4
 
+untraced:
+  # Cable in the picture that no trace covers: skeleton pixels of the mask farther than this
+  # from every trace [0.3..5]
+  cover_widths: 1.0
+  # shorter uncovered stretches are the spurs a skeleton grows where cables cross [0..100]
+  min_stretch_widths: 3.0
+  # the skeleton runs into plugs and hubs here, not along a cable [0..50]
+  hub_margin_widths: 3.0
+  # warn at this share of the cable untraced (README, "Measured": how the percent correct falls
+  # with it) [0..1]
+  warn_share: 0.05
+
 plans:
   # In the simulated cell a cable width is 4 mm (7.7 px at 1080p); the closed fingers are
   # 16 mm across a push, so a start 1 width from a cable puts a finger's edge on it. 2 widths

@@ -73,6 +73,9 @@ class RowStats:
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
     segmentation_s: list[float] = field(default_factory=list)
     mask_iou: list[float] = field(default_factory=list)
+    # share of the picture's cable on no trace, per scene, and the share the warning starts at
+    untraced_shares: list[float] = field(default_factory=list)
+    warn_share: float = 0.05
 
     def add(
         self, gt: SceneGroundTruth, result: PerceptionResult, truth_mask: np.ndarray | None = None
@@ -82,6 +85,7 @@ class RowStats:
         if truth_mask is not None:
             self.mask_iou.append(mask_iou(result.segmentation.mask, truth_mask))
         self.percents.append(score.percent_correct)
+        self.untraced_shares.append(result.untraced.share)
         self.cables += len(gt.cables)
         self.cables_full += score.cables_fully_correct
         self.hallucinated += score.hallucinated
@@ -144,17 +148,29 @@ def _by_angle(caught: list[int], departures: list[int]) -> str:
     return ", ".join(f"{c}/{n}" for c, n in zip(caught, departures, strict=True))
 
 
+def _by_warning(r: RowStats) -> str:
+    """Mean percent correct of the scenes the untraced-cable warning flags and of the others,
+    with their counts."""
+    pct, share = np.array(r.percents), np.array(r.untraced_shares)
+    warned = (share >= r.warn_share) & (share > 0)  # as the pipeline warns
+
+    def mean(m: np.ndarray) -> str:
+        return f"{pct[m].mean():.1f} ({int(m.sum())})" if m.any() else f"- ({int(m.sum())})"
+
+    return f"{mean(warned)} / {mean(~warned)}"
+
+
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
         "hallucinated | crossings | departures caught | false points/scene | "
         "false at a later switch | departures caught, by crossing angle ("
         + ", ".join(BIN_NAMES)
-        + ") | plans made | "
+        + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
         "analysis / part 1 | seg s/image | mask IoU |"
     )
-    lines = [head, "|" + "---|" * 20]
+    lines = [head, "|" + "---|" * 22]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -166,6 +182,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
             f"{_by_angle(r.caught_angle_counts, r.departure_angle_counts)} | "
+            f"{np.mean(r.untraced_shares) if r.untraced_shares else 0:.3f} | {_by_warning(r)} | "
             f"{r.plans_made}/{r.points} | "
             f"{t.get('segmentation', 0):.3f} | {t.get('connectors', 0):.3f} | "
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "
@@ -240,7 +257,9 @@ def run_perception_bench(
             label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
         label += ", grey" if grey else ""
         label += ", true starts" if given_starts else ""
-        tier_rows = {n: RowStats(name=f"{label}, {n})") for n in names}
+        tier_rows = {
+            n: RowStats(name=f"{label}, {n})", warn_share=base.untraced.warn_share) for n in names
+        }
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
             if renderer == "sim":
@@ -266,7 +285,12 @@ def run_perception_bench(
             show_progress(done, total, "bench")
         rows.extend(tier_rows.values())
     if samples_dir:
-        sample_rows = {n: RowStats(name=f"samples: {Path(samples_dir).name}, {n}") for n in names}
+        sample_rows = {
+            n: RowStats(
+                name=f"samples: {Path(samples_dir).name}, {n}", warn_share=base.untraced.warn_share
+            )
+            for n in names
+        }
         for gt_path in sorted(Path(samples_dir).glob("*.json")):
             image = next(
                 (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),

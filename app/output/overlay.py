@@ -4,7 +4,8 @@ divergence points (an orange diamond for a tangential crossing, a magenta ring f
 the foreground objects (yellow and black outlines, thicker and labelled with the traces they
 hide where they hide some) and the divergence points' plans: a Divergence Push as a cyan arrow
 along its path from the start dot, a Cluster Dilation as a cyan cross at p* with a ring of its
-clearance, and optionally the ridges of the Cable Distance Transform in green."""
+clearance, the cable that no trace covers as red dots, and optionally the ridges of the Cable
+Distance Transform in green."""
 
 from __future__ import annotations
 
@@ -30,6 +31,8 @@ def palette(n: int) -> list[tuple[int, int, int]]:
 
 PLAN_COLOUR = (0, 230, 255)
 RIDGE_COLOUR = (60, 255, 120)
+# cable that no trace covers: red dots along it
+UNTRACED_COLOUR = (255, 40, 40)
 # Objects are outlined in yellow with a black core line, which tells them from the traces
 # whatever palette() gives (its sixth colour is a yellow-orange); an object that hides a cable
 # is drawn thicker and labelled with the traces it hides.
@@ -85,6 +88,14 @@ def _draw_plans(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
             cv2.circle(out, p, ring, PLAN_COLOUR, max(1, line // 2), cv2.LINE_AA)
 
 
+def _draw_untraced(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
+    """Dot the cable that no trace covers, in the untraced colour."""
+    r = max(1, int(round(1.5 * unit)))
+    for stretch in result.untraced.stretches:
+        for x, y in np.round(stretch).astype(int):
+            cv2.circle(out, (int(x), int(y)), r, UNTRACED_COLOUR, -1)
+
+
 def _draw_ridges(out: np.ndarray, ridges: np.ndarray) -> None:
     """Paint the ridge pixels (a boolean image of ``out``'s size) in the ridge colour."""
     out[ridges] = (0.4 * out[ridges] + 0.6 * np.array(RIDGE_COLOUR)).astype(np.uint8)
@@ -113,6 +124,7 @@ def draw_overlay(
             cv2.LINE_AA,
         )
     _draw_objects(out, result, unit)
+    _draw_untraced(out, result, unit)
     colours = palette(max(1, len(result.cables)))
     for cable, colour in zip(result.cables, colours, strict=False):
         pts = np.round(cable.path).astype(np.int32).reshape(-1, 1, 2)

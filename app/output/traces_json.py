@@ -5,8 +5,12 @@ each cable carries ``stop`` (why its trace ended), each connector ``paired`` (fa
 connector whose cable could not be paired, e.g. the odd one out), each divergence point its
 ``plan`` (below), each object its ``centre``, ``short_axis`` (unit vector along its short side),
 side lengths ``short_side_px`` / ``long_side_px`` and ``hides_cable`` (a cable enters it,
-whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity`` and
-``warnings``. Readers of the contract can ignore them.
+whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity``,
+``untraced`` (below) and ``warnings``. Readers of the contract can ignore them.
+
+``untraced`` is the cable in the picture that no trace covers (app/perception/untraced.py):
+``share`` of the cable's length (0 when the traces explain all of it), ``length_px``, and each
+stretch's ``points`` (the skeleton pixels of the cable mask there, not in path order).
 
 A divergence point's ``plan``, in image pixels like everything else:
 
@@ -156,6 +160,14 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
         "version": __version__,
         "cable_width_px": _r(result.cable_width_px),
         "polarity": result.polarity.value,
+        "untraced": {
+            "share": _r(result.untraced.share, 4),
+            "length_px": _r(result.untraced.length_px, 1),
+            "stretches": [
+                {"points": [[_r(x, 1), _r(y, 1)] for x, y in stretch]}
+                for stretch in result.untraced.stretches
+            ],
+        },
         "warnings": list(result.warnings),
     }
 

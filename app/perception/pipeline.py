@@ -40,6 +40,7 @@ from app.perception.segmentation import CableMask
 from app.perception.segmenters import segment
 from app.perception.tracer import CableTracer
 from app.perception.types import Connector, Hub, Polarity, Trace
+from app.perception.untraced import NOTHING_UNTRACED, UntracedCable, find_untraced_cable
 
 logger = logging.getLogger(__name__)
 
@@ -68,6 +69,8 @@ class PerceptionResult:
     cdt: CableDistance | None = None
     # Foreground objects lying on the cables, each with the traces it hides part of.
     objects: tuple[SceneObject, ...] = ()
+    # The cable in the picture that no trace covers.
+    untraced: UntracedCable = NOTHING_UNTRACED
 
     @property
     def paired_connectors(self) -> set[int]:
@@ -167,15 +170,26 @@ def perceive(
             warnings.append(msg + plan.reason)
             logger.info(warnings[-1])
     t6 = time.perf_counter()
+    untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
+    if untraced.stretches and untraced.share >= cfg.untraced.warn_share:
+        msg = (
+            f"{100 * untraced.share:.0f}% of the cable in the picture lies on no trace "
+            f"({len(untraced.stretches)} stretch(es)): some cables are traced only in part, "
+            "or not at all"
+        )
+        warnings.append(msg)
+        logger.warning(msg)
+    t7 = time.perf_counter()
 
     objects = mark_occlusions(objects, traces, seg, cfg.objects)
-    t7 = time.perf_counter()
+    t8 = time.perf_counter()
     timing["pairing"] = t4 - t3
     timing["divergence"] = t5 - t4
     timing["plans"] = t6 - t5
-    timing["analysis"] = t6 - t3
-    timing["objects"] = (t_objects - t_hubs) + (t7 - t6)
-    timing["total"] = t7 - t0
+    timing["untraced"] = t7 - t6
+    timing["analysis"] = t7 - t3
+    timing["objects"] = (t_objects - t_hubs) + (t8 - t7)
+    timing["total"] = t8 - t0
     if len(connectors) % 2 == 1 and not starts:
         warnings.append(f"odd number of connectors ({len(connectors)}): one cannot be paired")
     result = PerceptionResult(
@@ -194,6 +208,7 @@ def perceive(
         segmentation=seg,
         cdt=cdt,
         objects=objects,
+        untraced=untraced,
     )
     timing["per_cable"] = timing["total"] / max(1, result.estimated_cables)
     return result
