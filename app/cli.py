@@ -119,6 +119,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
             f"divergence points {len(kinds)} ({kinds.count('tangential')} tangential, "
             f"{kinds.count('cluster')} cluster), {len(planned)} with a motion plan"
         )
+    if result.cable_width_px > 0:
+        u = result.untraced
+        lines.append(
+            f"untraced cable {100 * u.share:.1f}% ({u.length_px:.0f} px in "
+            f"{len(u.stretches)} stretch(es), dotted red on the overlay)"
+        )
     for warning in result.warnings:
         lines.append(f"warning: {warning}")
     lines.append(f"wrote {out / 'traces.json'} and {out / 'overlay.png'}")

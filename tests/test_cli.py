@@ -356,6 +356,8 @@ def test_trace_tier1_scene_summary(
     doc = read_traces(out / "traces.json")
     assert re.search(rf"cables\D*{len(doc['cables'])}\b", proc.stdout), proc.stdout
     assert re.search(r"\d+(\.\d+)? s per cable", proc.stdout), proc.stdout
+    share = 100 * doc["untraced"]["share"]
+    assert f"untraced cable {share:.1f}%" in proc.stdout, proc.stdout
     assert str(out / "traces.json") in proc.stdout  # says where the result went
 
 
