@@ -105,6 +105,7 @@ class EpisodeWriter:
                 "percent_correct": _r(record.percent),
                 "resolved_pairs": sum(c.resolved for c in result.cables),
                 "cables_estimated": result.estimated_cables,
+                "untraced_share": _r(result.untraced.share, 4),
                 "divergence_points": [
                     {
                         "xy": [_r(v, 1) for v in d.xy],

@@ -55,6 +55,11 @@ def _pct(value: Any) -> str:
     return _num(value, "{:.1f} %", "n/a (no ground truth)")
 
 
+def _share(value: Any) -> str:
+    """A 0..1 share as a percent ("–" when the step has none)."""
+    return _num(100 * value if isinstance(value, (int, float)) else value, "{:.1f} %")
+
+
 def _xy(value: Any) -> str:
     try:
         x, y = value
@@ -301,6 +306,7 @@ def _step_section(run_dir: Path, i: int, step: dict, zoom: _Zoom) -> str:
         ("percent correct", _pct(step.get("percent_correct"))),
         ("resolved pairs", _esc(step.get("resolved_pairs", "–"))),
         ("cables estimated", _esc(step.get("cables_estimated", "–"))),
+        ("untraced cable", _share(step.get("untraced_share"))),
         ("perception", _num(step.get("perception_s"), "{:.2f} s")),
         ("motion (simulated)", _num(step.get("motion_sim_s"), "{:.2f} s")),
         ("wall time", _num(step.get("wall_s"), "{:.1f} s")),

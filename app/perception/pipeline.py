@@ -178,7 +178,7 @@ def perceive(
             "or not at all"
         )
         warnings.append(msg)
-        logger.warning(msg)
+        logger.info(msg)  # frequent: it is in the result's warnings, which trace prints
     t7 = time.perf_counter()
 
     objects = mark_occlusions(objects, traces, seg, cfg.objects)

@@ -32,6 +32,7 @@ def make_episode(run_dir, message="", why="tangential point between traces 0 and
         "percent_correct": 72.3,
         "resolved_pairs": 1,
         "cables_estimated": 3,
+        "untraced_share": 0.1234,
         "divergence_points": [
             {"xy": [812.0, 533.0], "kind": "tangential", "traces": [0, 3], "plan": "push"}
         ],
@@ -125,6 +126,7 @@ def test_report_embeds_every_step_image_and_links_nothing_outside(tmp_path):
         "(812, 533)",
         "every pair resolved and consistent",
         "final tree",
+        "12.3 %",  # the first step's untraced cable
     ]:
         assert expected in text, expected
     assert "No primitive ran in this step." in text
