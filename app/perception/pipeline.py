@@ -174,8 +174,8 @@ def perceive(
     if untraced.stretches and untraced.share >= cfg.untraced.warn_share:
         msg = (
             f"{100 * untraced.share:.0f}% of the cable in the picture lies on no trace "
-            f"({len(untraced.stretches)} stretch(es)): some cables are traced only in part, "
-            "or not at all"
+            f"({len(untraced.stretches)} stretch(es)): some cables may be traced only in "
+            "part or not at all, or the mask holds something that is not cable"
         )
         warnings.append(msg)
         logger.info(msg)  # frequent: it is in the result's warnings, which trace prints
