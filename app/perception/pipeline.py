@@ -1,6 +1,6 @@
 """The perception pipeline: image -> segmentation -> hubs -> connectors -> traces -> pairs ->
-divergence points -> the motion plan (in pixels) for each point; and the foreground objects
-lying on the cables, with the traces each one hides.
+divergence points -> the motion plan (in pixels) for each point -> the cable no trace covers;
+and the foreground objects lying on the cables, with the traces each one hides.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
 the image alone.
