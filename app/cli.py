@@ -123,7 +123,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         u = result.untraced
         lines.append(
             f"untraced cable {100 * u.share:.1f}% ({u.length_px:.0f} px in "
-            f"{len(u.stretches)} stretch(es), dotted red on the overlay)"
+            f"{len(u.stretches)} stretch(es), dashed red on the overlay)"
         )
     for warning in result.warnings:
         lines.append(f"warning: {warning}")

@@ -4,7 +4,7 @@ divergence points (an orange diamond for a tangential crossing, a magenta ring f
 the foreground objects (yellow and black outlines, thicker and labelled with the traces they
 hide where they hide some) and the divergence points' plans: a Divergence Push as a cyan arrow
 along its path from the start dot, a Cluster Dilation as a cyan cross at p* with a ring of its
-clearance, the cable that no trace covers as red dots, and optionally the ridges of the Cable
+clearance, the cable that no trace covers in red dashes, and optionally the ridges of the Cable
 Distance Transform in green."""
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ def palette(n: int) -> list[tuple[int, int, int]]:
 
 PLAN_COLOUR = (0, 230, 255)
 RIDGE_COLOUR = (60, 255, 120)
-# cable that no trace covers: red dots along it
+# cable that no trace covers: red dashes along it
 UNTRACED_COLOUR = (255, 40, 40)
 # Objects are outlined in yellow with a black core line, which tells them from the traces
 # whatever palette() gives (its sixth colour is a yellow-orange); an object that hides a cable
@@ -89,11 +89,14 @@ def _draw_plans(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
 
 
 def _draw_untraced(out: np.ndarray, result: PerceptionResult, unit: float) -> None:
-    """Dot the cable that no trace covers, in the untraced colour."""
+    """Dash the cable that no trace covers in the untraced colour (dashed, unlike any trace):
+    its skeleton pixels in every other cell of a checkerboard about a cable width across."""
     r = max(1, int(round(1.5 * unit)))
+    cell = max(3, int(round(max(result.cable_width_px, 3 * unit))))
     for stretch in result.untraced.stretches:
         for x, y in np.round(stretch).astype(int):
-            cv2.circle(out, (int(x), int(y)), r, UNTRACED_COLOUR, -1)
+            if (x // cell + y // cell) % 2 == 0:
+                cv2.circle(out, (int(x), int(y)), r, UNTRACED_COLOUR, -1)
 
 
 def _draw_ridges(out: np.ndarray, ridges: np.ndarray) -> None:
