@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from app.output.overlay import UNTRACED_COLOUR, draw_overlay
 from app.output.traces_json import traces_document
 from app.perception.pipeline import perceive
 from app.perception.segmentation import segment_cables
@@ -86,6 +87,11 @@ def test_a_cable_no_trace_runs_along_is_found_along_its_whole_length(cfg):
     doc = json.loads(json.dumps(traces_document(result, "scene.png")))
     assert doc["untraced"]["share"] == pytest.approx(untraced.share, abs=1e-4)
     assert sum(len(s["points"]) for s in doc["untraced"]["stretches"]) == len(points)
+    # The overlay dashes it: about half of its pixels carry the untraced colour.
+    overlay = draw_overlay(scene.image, result)
+    xy = np.round(points).astype(int)
+    marked = np.all(overlay[xy[:, 1], xy[:, 0]] == UNTRACED_COLOUR, axis=1)
+    assert 0.3 <= marked.mean() <= 0.8
 
 
 @pytest.mark.parametrize("scale", [1, 2])
