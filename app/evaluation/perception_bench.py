@@ -39,6 +39,7 @@ from app.evaluation.metric import score_scene, start_radius_px
 from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
+from app.perception.untraced import untraced_warning
 from app.progress import show_progress
 from app.scenes.synthetic import cable_mask
 
@@ -73,8 +74,10 @@ class RowStats:
     stage_s_per_cable: dict[str, list[float]] = field(default_factory=dict)
     segmentation_s: list[float] = field(default_factory=list)
     mask_iou: list[float] = field(default_factory=list)
-    # share of the picture's cable on no trace, per scene, and the share the warning starts at
+    # share of the picture's cable on no trace, per scene; whether the pipeline warns of it
+    # (from ``warn_share`` on)
     untraced_shares: list[float] = field(default_factory=list)
+    untraced_warned: list[bool] = field(default_factory=list)
     warn_share: float = 0.05
 
     def add(
@@ -86,6 +89,7 @@ class RowStats:
             self.mask_iou.append(mask_iou(result.segmentation.mask, truth_mask))
         self.percents.append(score.percent_correct)
         self.untraced_shares.append(result.untraced.share)
+        self.untraced_warned.append(untraced_warning(result.untraced, self.warn_share) is not None)
         self.cables += len(gt.cables)
         self.cables_full += score.cables_fully_correct
         self.hallucinated += score.hallucinated
@@ -151,8 +155,7 @@ def _by_angle(caught: list[int], departures: list[int]) -> str:
 def _by_warning(r: RowStats) -> str:
     """Mean percent correct of the scenes the untraced-cable warning flags and of the others,
     with their counts."""
-    pct, share = np.array(r.percents), np.array(r.untraced_shares)
-    warned = (share >= r.warn_share) & (share > 0)  # as the pipeline warns
+    pct, warned = np.array(r.percents), np.array(r.untraced_warned, bool)
 
     def mean(m: np.ndarray) -> str:
         return f"{pct[m].mean():.1f} ({int(m.sum())})" if m.any() else f"- ({int(m.sum())})"

@@ -46,7 +46,9 @@ _OBJECT_EDGE_WIDTHS = 2.0
 _NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
 
-def _pixels_of(labels: np.ndarray, stats: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+def component_pixels(
+    labels: np.ndarray, stats: np.ndarray, i: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(xs, ys) of component ``i``, looked for only inside its bounding box."""
     x, y, w, h = (int(v) for v in stats[i, :4])
     ys, xs = np.nonzero(labels[y : y + h, x : x + w] == i)
@@ -88,7 +90,7 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     found: list[tuple[int, np.ndarray, float, float, np.ndarray | None]] = []
     accepted: list[int] = []
     for i in range(1, n):
-        xs, ys = _pixels_of(blob_labels, blob_stats, i)
+        xs, ys = component_pixels(blob_labels, blob_stats, i)
         pts = np.stack([xs, ys], axis=1).astype(np.float64)
         if len(pts) < 0.5 * w * w:
             continue
@@ -166,7 +168,7 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
     n, comp, stats, _ = cv2.connectedComponentsWithStats(near.astype(np.uint8), 8)
     found = []
     for i in range(1, n):
-        xs, ys = _pixels_of(comp, stats, i)
+        xs, ys = component_pixels(comp, stats, i)
         if len(xs) < 0.5 * w * w or taken[ys, xs].any():
             continue  # too small, or the cable of a connector already found
         pts = np.stack([xs, ys], axis=1).astype(np.float64)

@@ -40,7 +40,12 @@ from app.perception.segmentation import CableMask
 from app.perception.segmenters import segment
 from app.perception.tracer import CableTracer
 from app.perception.types import Connector, Hub, Polarity, Trace
-from app.perception.untraced import NOTHING_UNTRACED, UntracedCable, find_untraced_cable
+from app.perception.untraced import (
+    NOTHING_UNTRACED,
+    UntracedCable,
+    find_untraced_cable,
+    untraced_warning,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -171,12 +176,8 @@ def perceive(
             logger.info(warnings[-1])
     t6 = time.perf_counter()
     untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
-    if untraced.stretches and untraced.share >= cfg.untraced.warn_share:
-        msg = (
-            f"{100 * untraced.share:.0f}% of the cable in the picture lies on no trace "
-            f"({len(untraced.stretches)} stretch(es)): some cables may be traced only in "
-            "part or not at all, or the mask holds something that is not cable"
-        )
+    msg = untraced_warning(untraced, cfg.untraced.warn_share)
+    if msg is not None:
         warnings.append(msg)
         logger.info(msg)  # frequent: it is in the result's warnings, which trace prints
     t7 = time.perf_counter()

@@ -25,6 +25,7 @@ import numpy as np
 from skimage.morphology import skeletonize
 
 from app.config import UntracedConfig
+from app.perception.connectors import component_pixels, hub_label_image
 from app.perception.segmentation import CableMask
 from app.perception.types import Connector, Hub, Trace
 
@@ -62,10 +63,7 @@ def _hubs_and_connectors(
     seg: CableMask, hubs: Sequence[Hub], connectors: Sequence[Connector], radius: int
 ) -> np.ndarray:
     """Working-scale pixels within ``radius`` of a hub or of a connector (its plug's exit too)."""
-    near = np.zeros(seg.mask.shape, np.uint8)
-    for hub in hubs:
-        cv2.fillPoly(near, [np.round(seg.to_work(hub.corners)).astype(np.int32)], 1)
-    near = cv2.dilate(near, _disc(radius))
+    near = cv2.dilate((hub_label_image(seg, hubs) > 0).astype(np.uint8), _disc(radius))
     for c in connectors:
         for xy in (c.xy, c.exit_xy):
             if xy is not None:
@@ -100,9 +98,20 @@ def find_untraced_cable(
         area = int(stats[i, cv2.CC_STAT_AREA])
         if area < cfg.min_stretch_widths * w:
             continue
-        x0, y0, bw, bh = (int(v) for v in stats[i, :4])
-        ys, xs = np.nonzero(labels[y0 : y0 + bh, x0 : x0 + bw] == i)
-        work = np.stack([xs + x0, ys + y0], axis=1).astype(np.float64)
+        xs, ys = component_pixels(labels, stats, i)
+        work = np.stack([xs, ys], axis=1).astype(np.float64)
         stretches.append(seg.to_image(work))
         pixels += area
     return UntracedCable(tuple(stretches), pixels / seg.scale, pixels / total)
+
+
+def untraced_warning(untraced: UntracedCable, warn_share: float) -> str | None:
+    """The warning for a result with this much untraced cable, or None below ``warn_share``
+    (or with nothing untraced)."""
+    if not untraced.stretches or untraced.share < warn_share:
+        return None
+    return (
+        f"{100 * untraced.share:.0f}% of the cable in the picture lies on no trace "
+        f"({len(untraced.stretches)} stretch(es)): some cables may be traced only in "
+        "part or not at all, or the mask holds something that is not cable"
+    )
