@@ -22,6 +22,7 @@ from app.cli_types import count_arg, seed_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
+from app.learning import train_junction
 from app.learning.train_segmenter import add_training_arguments, train_from_args
 from app.real_cell_cli import add_real_cell_commands
 from app.scenes.backdrops import BACKDROPS
@@ -284,6 +285,11 @@ def cmd_train_segmenter(args: argparse.Namespace) -> int:
     return train_from_args(args)
 
 
+def cmd_train_junction(args: argparse.Namespace) -> int:
+    logging.getLogger("app.learning").setLevel(logging.DEBUG if args.verbose else logging.INFO)
+    return train_junction.train_from_args(args)
+
+
 def _write_table(rows: Sequence[tuple[str, str]], footer: str) -> None:
     """Print a two-column measurement table (markdown) and a footer line."""
     lines = ["| measurement | value |", "|---|---|"]
@@ -471,6 +477,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_training_arguments(p)
     p.set_defaults(func=cmd_train_segmenter)
+
+    p = sub.add_parser(
+        "train-junction",
+        help="train the tracer's junction guide on generated scenes and export it to ONNX "
+        "(needs torch)",
+    )
+    train_junction.add_training_arguments(p)
+    p.set_defaults(func=cmd_train_junction)
 
     add_episode_commands(sub)
     add_real_cell_commands(sub)

@@ -146,6 +146,15 @@ class TracerConfig:
         1.0, 10.0, "a trace is at most this many times the total cable length in the mask"
     )
     max_revisits: int = bounded(1, 20, "times a trace may pass one place at one heading")
+    junction_guide_weight: float = bounded(
+        0.0,
+        20.0,
+        "where another cable comes near, weight of the learned junction guide's log-probability "
+        "of each heading (0: the guide is off)",
+    )
+    junction_model_file: str = field(
+        metadata={"doc": "the junction guide's ONNX file; relative paths start at the repo"}
+    )
 
 
 @dataclass(frozen=True)

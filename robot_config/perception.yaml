@@ -94,6 +94,11 @@ tracer:
   max_length_factor: 1.5
   # times a trace may pass one place at one heading [1..20]
   max_revisits: 2
+  # where another cable comes near, the learned junction guide's log-probability of each
+  # heading is added to its score with this weight (0: off) [0..20]
+  junction_guide_weight: 1.0
+  # the guide's ONNX file (app/perception/junction_model.py); relative to the repo
+  junction_model_file: app/perception/models/junction_guide.onnx
 
 divergence:
   # two traces closer than this overlap [0.3..5]

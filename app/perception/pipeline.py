@@ -32,6 +32,7 @@ from app.perception.connectors import (
 )
 from app.perception.divergence import DivergencePoint, find_divergence_points
 from app.perception.hubs import detect_hubs
+from app.perception.junction_model import load_junction_model
 from app.perception.motion_plans import MotionPlan, plan_for
 from app.perception.objects import SceneObject, detect_objects, mark_occlusions
 from app.perception.one_way import one_way_cables, one_way_starts, stop_triggers
@@ -145,6 +146,7 @@ def perceive(
             hub_label_image(seg, hubs),
             arrival_labels(seg, connectors, cfg.tracer.arrive_radius_widths),
             cfg.tracer,
+            load_junction_model(cfg.tracer) if cfg.tracer.junction_guide_weight > 0 else None,
         )
         starting = one_way_starts(connectors, hubs) if one_way else connectors
         traces = [tracer.trace(c) for c in starting]

@@ -32,6 +32,12 @@ import cv2
 import numpy as np
 
 from app.config import TracerConfig
+from app.perception.junction_model import (
+    HEADING_BINS_DEG,
+    HISTORY_WIDTHS,
+    JunctionCropper,
+    JunctionModel,
+)
 from app.perception.segmentation import CableMask
 from app.perception.types import Connector, StopReason, Trace
 
@@ -61,6 +67,7 @@ class CableTracer:
         hub_labels: np.ndarray,
         arrival_labels: np.ndarray,
         cfg: TracerConfig,
+        guide: JunctionModel | None = None,
     ) -> None:
         self._seg = seg
         self._mask = seg.mask
@@ -96,6 +103,14 @@ class CableTracer:
         padded = np.pad(self._mask > 0, self._pad)
         self._stride = padded.shape[1]
         self._flat = padded.ravel()
+        self._guide = guide if cfg.junction_guide_weight > 0.0 else None
+        self._cropper = (
+            JunctionCropper(seg.gray_work, seg.mask, seg.polarity, seg.contrast, w)
+            if self._guide is not None
+            else None
+        )
+        self._history_points = int(math.ceil(HISTORY_WIDTHS * w / self._step)) + 2
+        self.guided_steps = 0
         cable_length = float(self._mask.sum()) / w
         self._max_steps = int(cfg.max_length_factor * cable_length / self._step) + 50
 
@@ -126,6 +141,7 @@ class CableTracer:
         sharp: bool = False,
         own: np.ndarray | None = None,
         own_since: int = 1,
+        prior: np.ndarray | None = None,
     ) -> _StepChoice:
         """The best next heading. Each candidate turns by delta now, then bends on with the
         current curvature; its look-ahead arc is scored by how much of it lies on cable, less
@@ -157,9 +173,32 @@ class CableTracer:
             idx = self._flat_index(x - c * self._back_r, y - s * self._back_r)
             foreign = self._flat.take(idx) & (own.take(idx) < own_since)
             score -= self._through_penalty * (foreign @ self._back_weight)
+        if prior is not None and not sharp:
+            score = score + prior
         i = int(np.argmax(score))
         # The heading of the chord over the first step, so that the step follows the arc.
         return _StepChoice(float(phi0[i] + 0.5 * k * self._step), float(coverage[i]))
+
+    def _crowded_ahead(self, x: float, y: float, heading: float) -> bool:
+        """Another cable comes near: the cross-section one and a half or three widths ahead
+        is wider than one cable (or there is none: the cable bends away or is crossed)."""
+        limit = self._cfg.junction_width_ratio * self._width
+        for d in (1.5 * self._width, 3.0 * self._width):
+            section = self._cross_section(
+                x + d * math.cos(heading), y + d * math.sin(heading), heading
+            )
+            if section is not None and section[1] > limit:
+                return True
+        return False
+
+    def _guide_prior(self, x: float, y: float, heading: float, points: list) -> np.ndarray:
+        """The junction guide's weighted log-probability of each candidate turn."""
+        history = np.array(points[-self._history_points :], np.float64)
+        crop = self._cropper.crop((x, y), heading, history)
+        p = self._guide.probabilities(crop)
+        q = np.interp(np.degrees(self._deltas), HEADING_BINS_DEG, p)
+        self.guided_steps += 1
+        return self._cfg.junction_guide_weight * np.log(q + 1e-3)
 
     def _dead_end_ahead(self, x: float, y: float, heading: float) -> bool:
         """No cable straight ahead (within 10 degrees), over the next two widths."""
@@ -330,8 +369,11 @@ class CableTracer:
                 self._mark(own, *points[n], n + 1)
             marked = len(points)
             since = max(1, marked - self._recent_points)
+            prior = None
+            if self._guide is not None and (in_junction_prev or self._crowded_ahead(x, y, heading)):
+                prior = self._guide_prior(x, y, heading, points)
             choice = self._best_heading(
-                x, y, heading, curvature, bend, own=own_flat, own_since=since
+                x, y, heading, curvature, bend, own=own_flat, own_since=since, prior=prior
             )
             if choice.coverage < cfg.min_coverage:
                 # A bend sharper than one step allows (a tight loop, a cable leaving its plug).

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from app.evaluation.metric import resample_polyline
 from app.perception.divergence import DivergenceKind, classify_points
 from app.perception.pipeline import perceive
 from app.perception.types import StopReason, Trace
@@ -52,9 +53,15 @@ def test_a_long_shallow_overlap_is_marked_tangential_where_the_cables_run_togeth
 def test_a_bundle_of_four_cables_is_a_cluster(cfg):
     x0, x1 = _ends()
     paths = [straight(x0, x1, H / 2, a, -45.0 + 30.0 * k) for k, a in enumerate((-4, -1.5, 1.5, 4))]
+    dense = [resample_polyline(p) for p in paths]
+
+    def in_bundle(xy) -> bool:  # at least three of the cables pass within 4 widths
+        near = [np.min(np.linalg.norm(p - np.array(xy), axis=1)) < 4 * CW for p in dense]
+        return sum(near) >= 3
+
     for seed in range(2):
         result = perceive(_scene(paths, seed).image, cfg)
-        near_bundle = [d for d in result.divergence_points if abs(d.xy[0] - W / 2) < 200]
+        near_bundle = [d for d in result.divergence_points if in_bundle(d.xy)]
         assert near_bundle, seed
         assert all(d.kind is DivergenceKind.CLUSTER and d.density >= 3 for d in near_bundle)
 

@@ -1,0 +1,219 @@
+"""Train the junction guide and export it to ONNX: ``python run.py train-junction``.
+
+Reproducible from ``--seed``: the samples are a pure function of the seed
+(app.learning.junction_data), built in seed order, torch's generator is seeded, and training
+runs in this process on a fixed number of threads. PyTorch and onnx are training-only
+dependencies (``requirements-train.txt``); the application runs the exported file through
+onnxruntime.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app.errors import TraceError
+from app.learning.junction_data import build_samples
+from app.perception.junction_model import CROP_PX, DEFAULT_MODEL_FILE, HEADING_BINS_DEG
+
+logger = logging.getLogger(__name__)
+
+VALIDATION_FIRST_SEED = 20_000_000
+"""Validation scenes start here (training scenes start at ``seed * 1_000_003``)."""
+
+
+@dataclass(frozen=True)
+class JunctionTrainingRun:
+    """What one training run was asked for (written beside the model)."""
+
+    seed: int = 0
+    scenes: int = 240
+    samples_per_scene: int = 250
+    validation_scenes: int = 30
+    steps: int = 6000
+    batch: int = 64
+    learning_rate: float = 2e-3
+    threads: int = 2
+    workers: int = 2
+    channels: tuple[int, int, int, int] = (16, 32, 48, 64)
+
+
+def augment(x: np.ndarray, y: np.ndarray, rng: np.random.Generator):
+    """Mirror images across the heading (and their labels), grey gain, offset and noise."""
+    x = x.astype(np.float32)
+    y = y.copy()
+    flip = rng.random(len(x)) < 0.5
+    x[flip] = x[flip, :, ::-1, :]
+    y[flip] = y[flip, ::-1]
+    n = len(x)
+    gain = rng.uniform(0.6, 1.4, (n, 1, 1)).astype(np.float32)
+    offset = rng.uniform(-0.3, 0.3, (n, 1, 1)).astype(np.float32)
+    sigma = rng.uniform(0.0, 0.3, (n, 1, 1)).astype(np.float32)
+    noise = sigma * rng.standard_normal((n, CROP_PX, CROP_PX), dtype=np.float32)
+    x[:, 0] = np.clip(x[:, 0] * gain + offset + noise, -2.0, 3.0)
+    return np.ascontiguousarray(x), np.ascontiguousarray(y)
+
+
+def heading_errors_deg(logits: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Per sample: |chosen heading - true heading|, the chosen one being the top bin."""
+    return np.abs(HEADING_BINS_DEG[np.argmax(logits, 1)] - HEADING_BINS_DEG[np.argmax(labels, 1)])
+
+
+def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dict:
+    """Build the data, train, export ``out`` (ONNX) and return the training record."""
+    try:
+        import torch
+        from torch.nn import functional as F  # noqa: N812
+
+        from app.learning.junction_net import JunctionNet
+    except ImportError as exc:
+        raise TraceError(
+            "training needs PyTorch: pip install -r requirements-train.txt "
+            f"(torch==2.13.0 and onnx); {exc}"
+        ) from exc
+    torch.manual_seed(run.seed)
+    torch.set_num_threads(run.threads)
+    rng = np.random.default_rng(run.seed)
+    t_start = time.perf_counter()
+    x_train, y_train = _dataset(run, cache)
+    x_val, y_val = build_samples(
+        VALIDATION_FIRST_SEED + run.seed, run.validation_scenes, 100, run.workers
+    )
+    t_data = time.perf_counter() - t_start
+    logger.info(
+        "data: %d training, %d validation samples, %.0f s", len(x_train), len(x_val), t_data
+    )
+
+    model = JunctionNet(run.channels)
+    opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
+    warm = max(1, run.steps // 20)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: min(1.0, (s + 1) / warm) * 0.5 * (1.0 + math.cos(math.pi * s / run.steps))
+    )
+    history = []
+    model.train()
+    for step in range(1, run.steps + 1):
+        idx = rng.integers(0, len(x_train), run.batch)
+        xb, yb = augment(x_train[idx], y_train[idx], rng)
+        logits = model(torch.from_numpy(xb))
+        loss = -(torch.from_numpy(yb) * F.log_softmax(logits, dim=1)).sum(dim=1).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % 500 == 0 or step == run.steps:
+            err = heading_errors_deg(_predict(model, x_val), y_val)
+            within = float(np.mean(err <= 10.0))
+            history.append({"step": step, "loss": loss.item(), "val_within_10deg": within})
+            logger.info(
+                "step %d/%d: loss %.3f, validation within 10 deg %.3f, %.0f s",
+                step,
+                run.steps,
+                loss.item(),
+                within,
+                time.perf_counter() - t_start,
+            )
+            model.train()
+    _export(model, out)
+    record = {
+        "run": asdict(run),
+        "parameters": int(sum(p.numel() for p in model.parameters())),
+        "training_samples": int(len(x_train)),
+        "validation_samples": int(len(x_val)),
+        "validation_within_10deg": history[-1]["val_within_10deg"],
+        "history": history,
+        "data_s": round(t_data, 1),
+        "total_s": round(time.perf_counter() - t_start, 1),
+        "model_bytes": out.stat().st_size,
+    }
+    out.with_suffix(".training.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
+    return record
+
+
+def _dataset(run: JunctionTrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    key = f"seed{run.seed}-s{run.scenes}x{run.samples_per_scene}"
+    path = cache / f"junction-samples-{key}.npz" if cache else None
+    if path is not None and path.is_file():
+        with np.load(path) as data:
+            return data["x"], data["y"]
+    x, y = build_samples(run.seed * 1_000_003, run.scenes, run.samples_per_scene, run.workers)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, x=x, y=y)
+    return x, y
+
+
+def _predict(model, x: np.ndarray) -> np.ndarray:
+    import torch
+
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(x), 256):
+            out.append(model(torch.from_numpy(x[i : i + 256].astype(np.float32))).numpy())
+    return np.concatenate(out)
+
+
+def _export(model, out: Path) -> None:
+    import torch
+
+    model.eval()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.onnx.export(
+        model,
+        torch.zeros(1, 3, CROP_PX, CROP_PX),
+        str(out),
+        input_names=["crop"],
+        output_names=["logits"],
+        dynamic_axes={"crop": {0: "n"}, "logits": {0: "n"}},
+        opset_version=17,
+        dynamo=False,
+    )
+
+
+def add_training_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    d = JunctionTrainingRun()
+    parser.add_argument("--seed", type=int, default=d.seed)
+    parser.add_argument("--scenes", type=int, default=d.scenes, help="synthetic scenes")
+    parser.add_argument("--steps", type=int, default=d.steps)
+    parser.add_argument("--batch", type=int, default=d.batch)
+    parser.add_argument("--threads", type=int, default=d.threads, help="torch threads")
+    parser.add_argument("--workers", type=int, default=d.workers, help="data processes")
+    parser.add_argument("--validation-scenes", type=int, default=d.validation_scenes)
+    parser.add_argument("--out", default=str(DEFAULT_MODEL_FILE), help="the ONNX file to write")
+    parser.add_argument(
+        "--cache", default="runs/junction-data", help="sample cache folder ('' = none)"
+    )
+    return parser
+
+
+def train_from_args(args: argparse.Namespace) -> int:
+    if min(args.scenes, args.steps, args.batch, args.threads, args.workers) < 1:
+        raise TraceError("--scenes, --steps, --batch, --threads and --workers must be >= 1")
+    run = JunctionTrainingRun(
+        seed=args.seed,
+        scenes=args.scenes,
+        steps=args.steps,
+        batch=args.batch,
+        threads=args.threads,
+        workers=args.workers,
+        validation_scenes=max(1, args.validation_scenes),
+    )
+    out = Path(args.out)
+    record = train(run, out, Path(args.cache) if args.cache else None)
+    logger.info(
+        "wrote %s (%d parameters, %.2f MB): validation within 10 deg %.3f in %.0f s",
+        out,
+        record["parameters"],
+        record["model_bytes"] / 1e6,
+        record["validation_within_10deg"],
+        record["total_s"],
+    )
+    return 0
