@@ -34,7 +34,7 @@ class JunctionTrainingRun:
     """What one training run was asked for (written beside the model)."""
 
     seed: int = 0
-    scenes: int = 240
+    scenes: int = 720
     samples_per_scene: int = 250
     validation_scenes: int = 30
     steps: int = 6000
