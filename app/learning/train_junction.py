@@ -10,17 +10,16 @@ onnxruntime.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from app.errors import TraceError
 from app.learning.junction_data import build_samples
+from app.learning.training import export_onnx, require_torch, warm_cosine_schedule, write_record
 from app.perception.junction_model import CROP_PX, DEFAULT_MODEL_FILE, HEADING_BINS_DEG
 
 logger = logging.getLogger(__name__)
@@ -68,16 +67,11 @@ def heading_errors_deg(logits: np.ndarray, labels: np.ndarray) -> np.ndarray:
 
 def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dict:
     """Build the data, train, export ``out`` (ONNX) and return the training record."""
-    try:
-        import torch
-        from torch.nn import functional as F  # noqa: N812
+    torch = require_torch()
+    from torch.nn import functional as F  # noqa: N812
 
-        from app.learning.junction_net import JunctionNet
-    except ImportError as exc:
-        raise TraceError(
-            "training needs PyTorch: pip install -r requirements-train.txt "
-            f"(torch==2.13.0 and onnx); {exc}"
-        ) from exc
+    from app.learning.junction_net import JunctionNet
+
     torch.manual_seed(run.seed)
     torch.set_num_threads(run.threads)
     rng = np.random.default_rng(run.seed)
@@ -93,10 +87,7 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
 
     model = JunctionNet(run.channels)
     opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
-    warm = max(1, run.steps // 20)
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: min(1.0, (s + 1) / warm) * 0.5 * (1.0 + math.cos(math.pi * s / run.steps))
-    )
+    sched = warm_cosine_schedule(torch, opt, run.steps)
     history = []
     model.train()
     for step in range(1, run.steps + 1):
@@ -121,20 +112,19 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
                 time.perf_counter() - t_start,
             )
             model.train()
-    _export(model, out)
-    record = {
-        "run": asdict(run),
-        "parameters": int(sum(p.numel() for p in model.parameters())),
+    export_onnx(
+        model,
+        out,
+        torch.zeros(1, 3, CROP_PX, CROP_PX),
+        "crop",
+        {"crop": {0: "n"}, "logits": {0: "n"}},
+    )
+    counts = {
         "training_samples": int(len(x_train)),
         "validation_samples": int(len(x_val)),
         "validation_within_10deg": history[-1]["val_within_10deg"],
-        "history": history,
-        "data_s": round(t_data, 1),
-        "total_s": round(time.perf_counter() - t_start, 1),
-        "model_bytes": out.stat().st_size,
     }
-    out.with_suffix(".training.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
-    return record
+    return write_record(model, out, run, counts, history, t_data, t_start)
 
 
 def _dataset(run: JunctionTrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
@@ -159,23 +149,6 @@ def _predict(model, x: np.ndarray) -> np.ndarray:
         for i in range(0, len(x), 256):
             out.append(model(torch.from_numpy(x[i : i + 256].astype(np.float32))).numpy())
     return np.concatenate(out)
-
-
-def _export(model, out: Path) -> None:
-    import torch
-
-    model.eval()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    torch.onnx.export(
-        model,
-        torch.zeros(1, 3, CROP_PX, CROP_PX),
-        str(out),
-        input_names=["crop"],
-        output_names=["logits"],
-        dynamic_axes={"crop": {0: "n"}, "logits": {0: "n"}},
-        opset_version=17,
-        dynamo=False,
-    )
 
 
 def add_training_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:

@@ -12,17 +12,16 @@ runs the exported file through onnxruntime.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from app.errors import TraceError
 from app.learning.segmenter_data import CROP_PX, build_crops, sim_cell_crops
+from app.learning.training import export_onnx, require_torch, warm_cosine_schedule, write_record
 from app.perception.learned_segmentation import DEFAULT_MODEL_FILE, normalise_batch
 
 logger = logging.getLogger(__name__)
@@ -78,16 +77,11 @@ def _iou(logits: np.ndarray, target: np.ndarray) -> float:
 
 def train(run: TrainingRun, out: Path, cache: Path | None = None) -> dict:
     """Build the data, train, export ``out`` (ONNX) and return the training record."""
-    try:
-        import torch
-        from torch.nn import functional as F  # noqa: N812
+    torch = require_torch()
+    from torch.nn import functional as F  # noqa: N812
 
-        from app.learning.segmenter_net import SegmenterNet
-    except ImportError as exc:
-        raise TraceError(
-            "training needs PyTorch: pip install -r requirements-train.txt "
-            f"(torch==2.13.0 and onnx); {exc}"
-        ) from exc
+    from app.learning.segmenter_net import SegmenterNet
+
     torch.manual_seed(run.seed)
     torch.set_num_threads(run.threads)
     rng = np.random.default_rng(run.seed)
@@ -102,10 +96,7 @@ def train(run: TrainingRun, out: Path, cache: Path | None = None) -> dict:
 
     model = SegmenterNet(run.channels)
     opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
-    warm = max(1, run.steps // 20)  # linear warm-up, then a cosine decay to zero
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: min(1.0, (s + 1) / warm) * 0.5 * (1.0 + math.cos(math.pi * s / run.steps))
-    )
+    sched = warm_cosine_schedule(torch, opt, run.steps)
     history = []
     model.train()
     for step in range(1, run.steps + 1):
@@ -135,20 +126,19 @@ def train(run: TrainingRun, out: Path, cache: Path | None = None) -> dict:
                 time.perf_counter() - t_start,
             )
             model.train()
-    _export(model, out)
-    record = {
-        "run": asdict(run),
-        "parameters": int(sum(p.numel() for p in model.parameters())),
+    export_onnx(
+        model,
+        out,
+        torch.zeros(1, 3, CROP_PX, CROP_PX),
+        "image",
+        {"image": {0: "n", 2: "h", 3: "w"}, "logits": {0: "n", 2: "h2", 3: "w2"}},
+    )
+    counts = {
         "training_crops": int(len(x_train)),
         "validation_crops": int(len(x_val)),
         "validation_iou": history[-1]["val_iou"],
-        "history": history,
-        "data_s": round(t_data, 1),
-        "total_s": round(time.perf_counter() - t_start, 1),
-        "model_bytes": out.stat().st_size,
     }
-    out.with_suffix(".training.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
-    return record
+    return write_record(model, out, run, counts, history, t_data, t_start)
 
 
 def _dataset(run: TrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
@@ -180,24 +170,6 @@ def _validate(model, x_val: np.ndarray, y_val: np.ndarray) -> float:
             xb = torch.from_numpy(normalise_batch(x_val[i : i + 32].astype(np.float32)))
             logits.append(model(xb).numpy())
     return _iou(np.concatenate(logits), _half(y_val))
-
-
-def _export(model, out: Path) -> None:
-    import torch
-
-    model.eval()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    dummy = torch.zeros(1, 3, CROP_PX, CROP_PX)
-    torch.onnx.export(
-        model,
-        dummy,
-        str(out),
-        input_names=["image"],
-        output_names=["logits"],
-        dynamic_axes={"image": {0: "n", 2: "h", 3: "w"}, "logits": {0: "n", 2: "h2", 3: "w2"}},
-        opset_version=17,
-        dynamo=False,
-    )
 
 
 def add_training_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:

@@ -30,6 +30,7 @@ import numpy as np
 
 from app.config import REPO_ROOT, TracerConfig
 from app.errors import TraceError
+from app.perception.onnx_session import open_session
 from app.perception.types import Polarity
 
 logger = logging.getLogger(__name__)
@@ -132,21 +133,8 @@ class JunctionModel:
     """The exported network, run by onnxruntime on the CPU, one crop at a time."""
 
     def __init__(self, path: Path | str = DEFAULT_MODEL_FILE, threads: int = 1) -> None:
-        import onnxruntime as ort
-
         path = Path(path)
-        if not path.is_file():
-            raise JunctionModelError(f"{path}: junction guide model file not found")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        opts.log_severity_level = 3
-        try:
-            self._session = ort.InferenceSession(
-                str(path), opts, providers=["CPUExecutionProvider"]
-            )
-        except Exception as exc:  # onnxruntime raises its own types for unusable files
-            raise JunctionModelError(f"{path}: not a usable ONNX model ({exc})") from exc
+        self._session = open_session(path, threads, JunctionModelError, "junction guide")
         inp = self._session.get_inputs()[0]
         self._input = inp.name
         if list(inp.shape[1:]) != [3, CROP_PX, CROP_PX]:

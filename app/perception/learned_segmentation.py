@@ -25,6 +25,7 @@ import numpy as np
 
 from app.config import REPO_ROOT, SegmentationConfig
 from app.errors import TraceError
+from app.perception.onnx_session import open_session
 from app.perception.segmentation import (
     CableMask,
     estimate_noise,
@@ -64,21 +65,7 @@ class OnnxSegmenter:
     """One loaded model: RGB image -> cable probability, at the network's input scale."""
 
     def __init__(self, path: Path, threads: int = 1) -> None:
-        import onnxruntime as ort
-
-        if not path.is_file():
-            raise ModelFileError(f"{path}: segmentation model file not found")
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        opts.log_severity_level = 3
-        try:
-            self._session = ort.InferenceSession(
-                str(path), opts, providers=["CPUExecutionProvider"]
-            )
-        except Exception as exc:  # onnxruntime raises its own types for bad files
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ModelFileError(f"{path}: not a usable ONNX model ({first[:160]})") from exc
+        self._session = open_session(path, threads, ModelFileError, "segmentation")
         inputs, outputs = self._session.get_inputs(), self._session.get_outputs()
         if len(inputs) != 1 or len(outputs) != 1 or inputs[0].shape[1] != 3:
             raise ModelFileError(f"{path}: expected one 3-channel image input and one output")

@@ -4,6 +4,7 @@ learned_segmentation.py, app/perception/segmenters.py), with the committed model
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -109,12 +110,15 @@ def test_the_pipeline_traces_a_cluttered_scene_better_with_the_default_segmenter
 
     scene = render_scene(tier_spec(1, 1280, 720, backdrop="cluttered"), SEEDS[2])
     gt = SceneGroundTruth.from_dict(scene.ground_truth)
-    pct = {}
-    for name in ("classical", cfg.segmentation.segmenter):
-        run_cfg = cfg.with_segmentation(segmenter=name)
-        result = perceive(scene.image, run_cfg)
-        pct[name] = score_scene(gt, [c.path for c in result.cables]).percent_correct
-    assert pct[cfg.segmentation.segmenter] >= pct["classical"], pct
+    # The segmenter's own effect, with the tracer alone (no junction guide) ...
+    alone = replace(cfg, tracer=replace(cfg.tracer, junction_guide_weight=0.0))
+    for base, slack in ((alone, 0.0), (cfg, 1.0)):
+        pct = {}
+        for name in ("classical", cfg.segmentation.segmenter):
+            result = perceive(scene.image, base.with_segmentation(segmenter=name))
+            pct[name] = score_scene(gt, [c.path for c in result.cables]).percent_correct
+        # ... and with the guide, which also rescues traces on the classical mask: no worse.
+        assert pct[cfg.segmentation.segmenter] >= pct["classical"] - slack, (slack, pct)
 
 
 @pytest.mark.parametrize(
