@@ -95,8 +95,10 @@ tracer:
   # times a trace may pass one place at one heading [1..20]
   max_revisits: 2
   # where another cable comes near, the learned junction guide's log-probability of each
-  # heading is added to its score with this weight (0: off) [0..20]
-  junction_guide_weight: 1.0
+  # heading is added to its score with this weight. Off by default: on the project's own
+  # renders 1.0 gains 1.4-5.6 points a tier, but on scenes of other renderers (the simulated
+  # cell, the four foreign samples) it loses (README, "The junction guide"). 0: off [0..20]
+  junction_guide_weight: 0.0
   # the guide's ONNX file (app/perception/junction_model.py); relative to the repo
   junction_model_file: app/perception/models/junction_guide.onnx
 

@@ -20,6 +20,7 @@ from app.perception.junction_model import (
     JunctionModel,
     JunctionModelError,
     crop_transform,
+    load_junction_model,
     soft_label,
     to_crop,
 )
@@ -124,10 +125,27 @@ def test_the_committed_model_gives_a_probability_per_heading_bin():
     assert abs(HEADING_BINS_DEG[int(np.argmax(p))]) <= 7.5
 
 
-def test_the_config_names_the_committed_model():
+def test_the_config_names_the_committed_model_and_leaves_the_guide_off():
     cfg = load_perception_config(None).tracer
-    assert cfg.junction_guide_weight > 0
+    # Off by default: it has not yet been shown to help on other renderers' scenes.
+    assert cfg.junction_guide_weight == 0.0
     assert DEFAULT_MODEL_FILE.name in cfg.junction_model_file
+    assert isinstance(load_junction_model(cfg), JunctionModel)
+
+
+def test_the_pipeline_uses_the_guide_when_configured_and_names_a_missing_model(tmp_path):
+    from dataclasses import replace
+
+    from app.perception.pipeline import perceive
+    from app.scenes.synthetic import render_scene, tier_spec
+
+    base = load_perception_config(None)
+    on = replace(base, tracer=replace(base.tracer, junction_guide_weight=1.0))
+    scene = render_scene(tier_spec(2, 960, 540), 78)
+    assert len(perceive(scene.image, on).traces) >= 4
+    missing = replace(on.tracer, junction_model_file=str(tmp_path / "gone.onnx"))
+    with pytest.raises(JunctionModelError, match=r"gone\.onnx.*not found"):
+        perceive(scene.image, replace(on, tracer=missing))
 
 
 def test_on_scenes_never_trained_on_it_finds_the_way_near_other_cables():
@@ -185,7 +203,7 @@ def test_the_tracer_consults_the_guide_near_other_cables_and_not_at_weight_zero(
     off = replace(cfg.tracer, junction_guide_weight=0.0)
     plain, none_guided = traced(off, None)
     ignored, zero_guided = traced(off, model)
-    guided, n_guided = traced(cfg.tracer, model)
+    guided, n_guided = traced(replace(cfg.tracer, junction_guide_weight=1.0), model)
     assert none_guided == zero_guided == 0 and n_guided > 0
     assert all(np.array_equal(a, b) for a, b in zip(plain, ignored, strict=True))
     # A tier-3 scene has crossings: the guide changes some trace somewhere.
