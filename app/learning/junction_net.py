@@ -12,15 +12,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from app.learning.segmenter_net import conv_bn_relu
 from app.perception.junction_model import CROP_PX, HEADING_BINS_DEG
-
-
-def _conv(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
-    return nn.Sequential(
-        nn.Conv2d(c_in, c_out, 3, stride, padding=1, bias=False),
-        nn.BatchNorm2d(c_out),
-        nn.ReLU(inplace=True),
-    )
 
 
 class JunctionNet(nn.Module):
@@ -31,13 +24,13 @@ class JunctionNet(nn.Module):
         c1, c2, c3, c4 = channels
         self.channels = channels
         self.features = nn.Sequential(
-            _conv(3, c1, 2),
-            _conv(c1, c2, 2),
-            _conv(c2, c3),
-            _conv(c3, c3),
-            _conv(c3, c4, 2),
-            _conv(c4, c4),
-            _conv(c4, c4, 2),
+            conv_bn_relu(3, c1, 2),
+            conv_bn_relu(c1, c2, 2),
+            conv_bn_relu(c2, c3),
+            conv_bn_relu(c3, c3),
+            conv_bn_relu(c3, c4, 2),
+            conv_bn_relu(c4, c4),
+            conv_bn_relu(c4, c4, 2),
         )
         side = CROP_PX // 16
         self.head = nn.Sequential(

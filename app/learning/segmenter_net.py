@@ -18,7 +18,7 @@ from torch import nn
 from torch.nn import functional as F  # noqa: N812
 
 
-def _conv(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
+def conv_bn_relu(c_in: int, c_out: int, stride: int = 1, dilation: int = 1) -> nn.Sequential:
     return nn.Sequential(
         nn.Conv2d(c_in, c_out, 3, stride, padding=dilation, dilation=dilation, bias=False),
         nn.BatchNorm2d(c_out),
@@ -33,16 +33,16 @@ class SegmenterNet(nn.Module):
         super().__init__()
         c1, c2, c3, c4 = channels
         self.channels = channels
-        self.enc1 = nn.Sequential(_conv(3, c1, 2), _conv(c1, c1))
-        self.enc2 = nn.Sequential(_conv(c1, c2, 2), _conv(c2, c2))
-        self.enc3 = nn.Sequential(_conv(c2, c3, 2), _conv(c3, c3))
-        self.enc4 = nn.Sequential(_conv(c3, c4, 2), _conv(c4, c4, dilation=2))
+        self.enc1 = nn.Sequential(conv_bn_relu(3, c1, 2), conv_bn_relu(c1, c1))
+        self.enc2 = nn.Sequential(conv_bn_relu(c1, c2, 2), conv_bn_relu(c2, c2))
+        self.enc3 = nn.Sequential(conv_bn_relu(c2, c3, 2), conv_bn_relu(c3, c3))
+        self.enc4 = nn.Sequential(conv_bn_relu(c3, c4, 2), conv_bn_relu(c4, c4, dilation=2))
         self.lat3 = nn.Conv2d(c4, c3, 1)
-        self.dec3 = _conv(c3, c3)
+        self.dec3 = conv_bn_relu(c3, c3)
         self.lat2 = nn.Conv2d(c3, c2, 1)
-        self.dec2 = _conv(c2, c2)
+        self.dec2 = conv_bn_relu(c2, c2)
         self.lat1 = nn.Conv2d(c2, c1, 1)
-        self.dec1 = _conv(c1, c1)
+        self.dec1 = conv_bn_relu(c1, c1)
         self.head = nn.Conv2d(c1, 1, 1)
 
     @staticmethod

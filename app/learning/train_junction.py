@@ -17,9 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import TraceError
 from app.learning.junction_data import build_samples
-from app.learning.training import export_onnx, require_torch, warm_cosine_schedule, write_record
+from app.learning.training import (
+    add_common_arguments,
+    check_common_arguments,
+    export_onnx,
+    require_torch,
+    warm_cosine_schedule,
+    write_record,
+)
 from app.perception.junction_model import CROP_PX, DEFAULT_MODEL_FILE, HEADING_BINS_DEG
 
 logger = logging.getLogger(__name__)
@@ -152,24 +158,14 @@ def _predict(model, x: np.ndarray) -> np.ndarray:
 
 
 def add_training_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    d = JunctionTrainingRun()
-    parser.add_argument("--seed", type=int, default=d.seed)
-    parser.add_argument("--scenes", type=int, default=d.scenes, help="synthetic scenes")
-    parser.add_argument("--steps", type=int, default=d.steps)
-    parser.add_argument("--batch", type=int, default=d.batch)
-    parser.add_argument("--threads", type=int, default=d.threads, help="torch threads")
-    parser.add_argument("--workers", type=int, default=d.workers, help="data processes")
-    parser.add_argument("--validation-scenes", type=int, default=d.validation_scenes)
-    parser.add_argument("--out", default=str(DEFAULT_MODEL_FILE), help="the ONNX file to write")
-    parser.add_argument(
-        "--cache", default="runs/junction-data", help="sample cache folder ('' = none)"
+    add_common_arguments(
+        parser, JunctionTrainingRun(), DEFAULT_MODEL_FILE, "runs/junction-data", "sample"
     )
     return parser
 
 
 def train_from_args(args: argparse.Namespace) -> int:
-    if min(args.scenes, args.steps, args.batch, args.threads, args.workers) < 1:
-        raise TraceError("--scenes, --steps, --batch, --threads and --workers must be >= 1")
+    check_common_arguments(args)
     run = JunctionTrainingRun(
         seed=args.seed,
         scenes=args.scenes,

@@ -19,9 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import TraceError
 from app.learning.segmenter_data import CROP_PX, build_crops, sim_cell_crops
-from app.learning.training import export_onnx, require_torch, warm_cosine_schedule, write_record
+from app.learning.training import (
+    add_common_arguments,
+    check_common_arguments,
+    export_onnx,
+    require_torch,
+    warm_cosine_schedule,
+    write_record,
+)
 from app.perception.learned_segmentation import DEFAULT_MODEL_FILE, normalise_batch
 
 logger = logging.getLogger(__name__)
@@ -174,26 +180,15 @@ def _validate(model, x_val: np.ndarray, y_val: np.ndarray) -> float:
 
 def add_training_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     d = TrainingRun()
-    parser.add_argument("--seed", type=int, default=d.seed)
-    parser.add_argument("--scenes", type=int, default=d.scenes, help="synthetic scenes")
+    add_common_arguments(parser, d, DEFAULT_MODEL_FILE, "runs/segmenter-data", "crop")
     parser.add_argument(
         "--sim-frames", type=int, default=d.sim_frames, help="simulated-cell frames"
-    )
-    parser.add_argument("--steps", type=int, default=d.steps)
-    parser.add_argument("--batch", type=int, default=d.batch)
-    parser.add_argument("--threads", type=int, default=d.threads, help="torch threads")
-    parser.add_argument("--workers", type=int, default=d.workers, help="data processes")
-    parser.add_argument("--validation-scenes", type=int, default=d.validation_scenes)
-    parser.add_argument("--out", default=str(DEFAULT_MODEL_FILE), help="the ONNX file to write")
-    parser.add_argument(
-        "--cache", default="runs/segmenter-data", help="crop cache folder ('' = none)"
     )
     return parser
 
 
 def train_from_args(args: argparse.Namespace) -> int:
-    if min(args.scenes, args.steps, args.batch, args.threads, args.workers) < 1:
-        raise TraceError("--scenes, --steps, --batch, --threads and --workers must be >= 1")
+    check_common_arguments(args)
     run = TrainingRun(
         seed=args.seed,
         scenes=args.scenes,

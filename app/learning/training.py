@@ -7,6 +7,7 @@ a training run starts, and its absence is one clear error.
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import time
@@ -72,3 +73,25 @@ def write_record(
     }
     out.with_suffix(".training.json").write_text(json.dumps(record, indent=1), encoding="utf-8")
     return record
+
+
+def add_common_arguments(
+    parser: argparse.ArgumentParser, defaults, model_file: Path, cache: str, what: str
+) -> None:
+    """The options both trainers take, with ``defaults`` (a training-run dataclass) as their
+    defaults; ``cache``: the default cache folder of ``what`` (crops, samples)."""
+    parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument("--scenes", type=int, default=defaults.scenes, help="synthetic scenes")
+    parser.add_argument("--steps", type=int, default=defaults.steps)
+    parser.add_argument("--batch", type=int, default=defaults.batch)
+    parser.add_argument("--threads", type=int, default=defaults.threads, help="torch threads")
+    parser.add_argument("--workers", type=int, default=defaults.workers, help="data processes")
+    parser.add_argument("--validation-scenes", type=int, default=defaults.validation_scenes)
+    parser.add_argument("--out", default=str(model_file), help="the ONNX file to write")
+    parser.add_argument("--cache", default=cache, help=f"{what} cache folder ('' = none)")
+
+
+def check_common_arguments(args: argparse.Namespace) -> None:
+    """Counts that must be positive, refused in one line."""
+    if min(args.scenes, args.steps, args.batch, args.threads, args.workers) < 1:
+        raise TraceError("--scenes, --steps, --batch, --threads and --workers must be >= 1")
