@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.cli_types import count_arg, seed_arg
+from app.cli_types import count_arg, seed_arg, share_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
@@ -191,7 +191,13 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
     if args.clutter != "none":
         raise TraceError("--clutter needs the simulated cell (--renderer sim)")
     spec = tier_spec(
-        args.tier, args.width, args.height, curve_style=args.style, backdrop=args.backdrop
+        args.tier,
+        args.width,
+        args.height,
+        curve_style=args.style,
+        backdrop=args.backdrop,
+        rim_strength=args.rim,
+        shading=args.shading,
     )
     if args.polarity:
         spec = dataclasses.replace(spec, polarity=args.polarity)
@@ -202,8 +208,11 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
 def _sim_scene(args: argparse.Namespace) -> tuple:
     from app.sim.sim_scene import render_sim_scene
 
-    if args.polarity or args.style != "smooth" or args.backdrop != "plain":
-        raise TraceError("--polarity, --style and --backdrop are options of the synthetic renderer")
+    if _synthetic_look_given(args):
+        raise TraceError(
+            "--polarity, --style, --backdrop, --rim and --shading are options of the synthetic "
+            "renderer"
+        )
     return render_sim_scene(args.tier, args.seed, args.clutter, (args.width, args.height))
 
 
@@ -218,6 +227,8 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         width=args.width,
         height=args.height,
         curve_style=args.style,
+        rim_strength=args.rim,
+        shading=args.shading,
         config_path=args.config,
         samples_dir=args.samples,
         out_dir=Path(args.out) if args.out else None,
@@ -324,6 +335,31 @@ def _add_synthetic_look(p: argparse.ArgumentParser) -> None:
         default="plain",
         help="synthetic only: a plain table, or a cluttered one (wood, prints, paper, stickers, "
         "thin lines, shadows)",
+    )
+    p.add_argument(
+        "--rim",
+        type=share_arg,
+        default=1.0,
+        help="synthetic only: strength of the thin dark rim along the cables' edges, 0-1 "
+        "(default 1; 0: nothing marks which cable lies on top but the shading)",
+    )
+    p.add_argument(
+        "--shading",
+        type=share_arg,
+        default=1.0,
+        help="synthetic only: strength of the tube shading (the brighter centre), 0-1 "
+        "(default 1; 0: flat cables)",
+    )
+
+
+def _synthetic_look_given(args: argparse.Namespace) -> bool:
+    """Whether any of the synthetic renderer's look options differs from its default."""
+    return bool(
+        args.polarity
+        or args.style != "smooth"
+        or args.backdrop != "plain"
+        or args.rim != 1.0
+        or args.shading != 1.0
     )
 
 

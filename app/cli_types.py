@@ -23,3 +23,14 @@ def seed_arg(text: str) -> int:
 def count_arg(text: str) -> int:
     """A count of things (scenes, trials, workers): a whole number from 1."""
     return _whole_number(text, 1, "must be")
+
+
+def share_arg(text: str) -> float:
+    """A share or strength from 0 to 1."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number from 0 to 1, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number from 0 to 1, got {value}")
+    return value

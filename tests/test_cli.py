@@ -670,3 +670,25 @@ def test_scene_draws_a_cluttered_table_and_trace_names_the_mask_it_used(tmp_path
 def test_scene_refuses_a_backdrop_for_the_simulated_cell(capsys: pytest.CaptureFixture) -> None:
     assert main(["scene", "--renderer", "sim", "--backdrop", "cluttered"]) == 2
     assert "synthetic renderer" in capsys.readouterr().err
+
+
+def test_scene_draws_flat_cables_with_the_same_truth(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    args = ("scene", "--renderer", "synthetic", "--tier", "1", "--seed", "3", "--width", "640")
+    args += ("--height", "360")
+    tube, flat = tmp_path / "tube", tmp_path / "flat"
+    assert main([*args, "--out", str(tube)]) == 0
+    assert main([*args, "--rim", "0", "--shading", "0", "--out", str(flat)]) == 0
+    (image,) = [p for p in flat.glob("*.png") if not p.stem.endswith("_truth")]
+    truth = json.loads(image.with_suffix(".json").read_text())
+    assert truth == json.loads((tube / image.with_suffix(".json").name).read_text())
+    assert not np.array_equal(cv2.imread(str(image)), cv2.imread(str(tube / image.name)))
+    capsys.readouterr()
+    with pytest.raises(SystemExit):
+        main([*args, "--rim", "1.5"])
+    assert "--rim: must be a number from 0 to 1" in capsys.readouterr().err
+    assert main(["scene", "--renderer", "sim", "--shading", "0.5"]) == 2
+    assert main(["bench-perception", "--renderer", "sim", "--rim", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all("synthetic renderer" in line for line in err)

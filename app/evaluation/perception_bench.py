@@ -138,11 +138,28 @@ def connectors_match(gt: SceneGroundTruth, result: PerceptionResult) -> bool:
 
 
 def _synthetic_scene(
-    tier: int, seed: int, width: int, height: int, style: str, backdrop: str, polarity: str
+    tier: int,
+    seed: int,
+    width: int,
+    height: int,
+    style: str,
+    backdrop: str,
+    polarity: str,
+    rim_strength: float = 1.0,
+    shading: float = 1.0,
 ):
     from app.scenes.synthetic import render_scene, tier_spec
 
-    spec = tier_spec(tier, width, height, curve_style=style, backdrop=backdrop, polarity=polarity)
+    spec = tier_spec(
+        tier,
+        width,
+        height,
+        curve_style=style,
+        backdrop=backdrop,
+        polarity=polarity,
+        rim_strength=rim_strength,
+        shading=shading,
+    )
     scene = render_scene(spec, seed)
     return scene.image, scene.ground_truth
 
@@ -203,6 +220,8 @@ def run_perception_bench(
     width: int = 1920,
     height: int = 1080,
     curve_style: str = "smooth",
+    rim_strength: float = 1.0,
+    shading: float = 1.0,
     config_path: str | None = None,
     samples_dir: str | None = None,
     out_dir: Path | None = None,
@@ -220,7 +239,8 @@ def run_perception_bench(
 
     ``renderer``: ``"synthetic"`` (the OpenCV drawings, fast) or ``"sim"`` (scenes settled and
     rendered in the simulated cell at its camera's size, with ``clutter``; ``width``,
-    ``height``, ``curve_style``, ``backdrop`` and ``polarity`` are the synthetic renderer's).
+    ``height``, ``curve_style``, ``rim_strength``, ``shading``, ``backdrop`` and ``polarity``
+    are the synthetic renderer's).
     ``segmenters``: each scene is traced once with each of these segmenters, one row per tier
     and segmenter (default: the config's own). ``threads``: OpenCV's and onnxruntime's thread
     count (1 measures the time on one core; default: as configured). ``given_starts``: trace
@@ -230,8 +250,12 @@ def run_perception_bench(
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
         raise TraceError("clutter needs the simulated cell (renderer sim)")
-    if renderer == "sim" and (backdrop != "plain" or polarity != "light_on_dark"):
-        raise TraceError("backdrop and polarity are options of the synthetic renderer")
+    if renderer == "sim" and (
+        backdrop != "plain" or polarity != "light_on_dark" or rim_strength != 1 or shading != 1
+    ):
+        raise TraceError(
+            "backdrop, polarity, rim strength and shading are options of the synthetic renderer"
+        )
     if renderer == "sim":
         from app.sim.sim_scene import render_sim_scene  # pybullet only when it is asked for
 
@@ -258,6 +282,8 @@ def run_perception_bench(
         else:
             cables = "dark cables" if polarity == "dark_on_light" else "light cables"
             label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
+            if rim_strength != 1 or shading != 1:
+                label += f", rim {rim_strength:g}, shading {shading:g}"
         label += ", grey" if grey else ""
         label += ", true starts" if given_starts else ""
         tier_rows = {
@@ -269,7 +295,15 @@ def run_perception_bench(
                 image, truth = render_sim_scene(tier, scene_seed, clutter)
             else:
                 image, truth = _synthetic_scene(
-                    tier, scene_seed, width, height, curve_style, backdrop, polarity
+                    tier,
+                    scene_seed,
+                    width,
+                    height,
+                    curve_style,
+                    backdrop,
+                    polarity,
+                    rim_strength,
+                    shading,
                 )
             gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
             truth_mask = cable_mask(truth) if clutter != "foreground" else None

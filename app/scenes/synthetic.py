@@ -129,6 +129,11 @@ class SceneSpec:
     curve_style: str = "smooth"
     """``"smooth"``: calm cables, bends of >= 2.5 widths radius. ``"wild"``: also hairpins,
     teardrop loops, sharp S-bends and curls at the plugs, bends down to 0.6 widths radius."""
+    rim_strength: float = 1.0
+    """Scales the thin dark rim drawn along each cable's edges (0 = none: where cables cross,
+    nothing in the picture shows which one lies on top but the shading)."""
+    shading: float = 1.0
+    """Scales the tube shading, the cable's brighter centre (0 = flat cables)."""
     backdrop: str = "plain"
     """``"plain"``: the table is one grey level (plus ``texture_strength``). ``"cluttered"``:
     wood grain, printed patterns, paper, coloured patches, thin lines, blobs and shadows
@@ -155,6 +160,9 @@ class SceneSpec:
             raise SceneError(f"backdrop must be one of {BACKDROPS}, got {self.backdrop!r}")
         if self.n_hubs < 0 or self.n_hubs % 2:
             raise SceneError(f"n_hubs must be an even number >= 0, got {self.n_hubs}")
+        for name in ("rim_strength", "shading"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise SceneError(f"{name} must be in 0..1, got {getattr(self, name)}")
         for name in ("noise_sigma", "blur_sigma", "lighting_gradient", "vignette"):
             if getattr(self, name) < 0:
                 raise SceneError(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -1763,8 +1771,8 @@ def _draw(
     rim = max(1.0, 0.15 * w)
     core_sigma = max(0.3, 0.18 * w)
     pad = round(w + 2 * rim + 4 * core_sigma + 2)
-    rim_alpha = np.float32(look.rim_alpha / 255.0)
-    shade = np.float32((look.cable_centre - look.cable_edge) / 255.0)
+    rim_alpha = np.float32(spec.rim_strength * look.rim_alpha / 255.0)
+    shade = np.float32(spec.shading * (look.cable_centre - look.cable_edge) / 255.0)
     for path in draw_paths:
         x0 = max(0, math.floor(path[:, 0].min()) - pad)
         y0 = max(0, math.floor(path[:, 1].min()) - pad)

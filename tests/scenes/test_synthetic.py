@@ -249,6 +249,46 @@ def test_later_cables_are_drawn_on_top() -> None:
     assert image[200 - round(w / 2) - 1, 300] > 180
 
 
+def _crossing_profiles(rim: float, shading: float) -> tuple[np.ndarray, float]:
+    """A vertical cable over a horizontal one: grey levels across the top cable (row 100), and
+    how much darker the bottom cable is just beside the top one's edge than farther along."""
+    horizontal = np.array([[100.0, 200.0], [500.0, 200.0]])
+    vertical = np.array([[300.0, 50.0], [300.0, 350.0]])
+    spec = SceneSpec(
+        width=600,
+        height=400,
+        table_level=40,
+        cable_level=220,
+        shadow=False,
+        noise_sigma=0.0,
+        rim_strength=rim,
+        shading=shading,
+    )
+    image = render_paths([horizontal, vertical], spec, seed=1).image.mean(axis=2)
+    return image[100, 290:311], float(image[200, 320] - image[200, int(300 + 9.0 / 2 + 1)])
+
+
+def test_rim_strength_sets_the_edge_line_that_shows_which_cable_is_on_top() -> None:
+    # Just beside the top cable, the bottom one is cut by the top one's rim, less so with a
+    # weaker rim; without one, only the top cable's own edge darkens it there.
+    depth = [_crossing_profiles(r, 1.0)[1] for r in (0.0, 0.3, 0.6, 1.0)]
+    assert depth == sorted(depth)
+    assert depth[-1] - depth[0] > 10
+    assert depth[1] - depth[0] > 2
+
+
+def test_shading_zero_draws_flat_cables() -> None:
+    across_shaded, _ = _crossing_profiles(1.0, 1.0)
+    across_flat, _ = _crossing_profiles(1.0, 0.0)
+    core = slice(7, 14)  # the middle 7 px of the 9 px cable
+    assert np.ptp(across_shaded[core]) > 4
+    assert np.ptp(across_flat[core]) < 1.5
+    with pytest.raises(SceneError, match="rim_strength"):
+        SceneSpec(rim_strength=1.5)
+    with pytest.raises(SceneError, match="shading"):
+        SceneSpec(shading=-0.1)
+
+
 # ------------------------------------------------------------------ tiers
 
 
