@@ -37,12 +37,26 @@ NEAR_WIDTHS = 3.0
 """A point is "near" where another cable, or another part of its own, is this close."""
 NEAR_SHARE = 0.8
 """Share of the samples taken near another cable (the rest anywhere along a cable)."""
+WEAKENED_SHARE = 0.6
+"""Share of the scenes whose cables' rim, and separately whose shading, is drawn weaker than
+the renderer's own (other renderers and cameras show less of which cable lies on top)."""
+DATA_VERSION = 2
+"""Changes whenever a seed's samples change (a cache of samples is kept under this)."""
+
+
+def weakened_strength(rng: np.random.Generator) -> float:
+    """A rim or shading strength: the renderer's own, or weaker down to none (one in three of
+    the weakened ones)."""
+    if rng.random() >= WEAKENED_SHARE:
+        return 1.0
+    return 0.0 if rng.random() < 1 / 3 else float(rng.uniform(0.0, 1.0))
 
 
 def junction_scene(seed: int) -> tuple[np.ndarray, dict]:
     """One randomised scene at 1280-1920 px wide, cables 6-14 px, on a cluttered table one
-    time in two (else as :func:`app.learning.segmenter_data.random_spec` draws it), and its
-    ground truth."""
+    time in two, with the cables' rim and shading each weakened or gone (flat cables, no
+    edge line) in three scenes of five (else as :func:`app.learning.segmenter_data.random_spec`
+    draws it), and its ground truth."""
     rng = np.random.default_rng([seed, 0x3C7])
     for _ in range(20):
         spec = random_spec(rng)
@@ -50,7 +64,15 @@ def junction_scene(seed: int) -> tuple[np.ndarray, dict]:
         height = round(width * rng.uniform(0.5, 0.7))
         cable_w = round(math.exp(rng.uniform(math.log(6.0), math.log(14.0))), 2)
         backdrop = "cluttered" if rng.random() < 0.5 else "plain"
-        spec = replace(spec, width=width, height=height, cable_width_px=cable_w, backdrop=backdrop)
+        spec = replace(
+            spec,
+            width=width,
+            height=height,
+            cable_width_px=cable_w,
+            backdrop=backdrop,
+            rim_strength=weakened_strength(rng),
+            shading=weakened_strength(rng),
+        )
         try:
             scene = render_scene(spec, seed)
             break

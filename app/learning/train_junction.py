@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.learning.junction_data import build_samples
+from app.learning.junction_data import DATA_VERSION, build_samples
 from app.learning.training import (
     add_common_arguments,
     check_common_arguments,
@@ -126,6 +126,7 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
         {"crop": {0: "n"}, "logits": {0: "n"}},
     )
     counts = {
+        "data_version": DATA_VERSION,
         "training_samples": int(len(x_train)),
         "validation_samples": int(len(x_val)),
         "validation_within_10deg": history[-1]["val_within_10deg"],
@@ -134,7 +135,7 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
 
 
 def _dataset(run: JunctionTrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
-    key = f"seed{run.seed}-s{run.scenes}x{run.samples_per_scene}"
+    key = f"v{DATA_VERSION}-seed{run.seed}-s{run.scenes}x{run.samples_per_scene}"
     path = cache / f"junction-samples-{key}.npz" if cache else None
     if path is not None and path.is_file():
         with np.load(path) as data:

@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from app.config import load_perception_config
-from app.learning.junction_data import build_samples, scene_samples
+from app.learning.junction_data import (
+    WEAKENED_SHARE,
+    build_samples,
+    scene_samples,
+    weakened_strength,
+)
 from app.perception.junction_model import CROP_PX, HEADING_BINS_DEG, soft_label
 from app.scenes.synthetic import render_paths
 from tests.perception.conftest import hubs_for, spec
@@ -47,3 +52,13 @@ def test_the_label_is_the_true_heading_ahead():
 def test_a_soft_label_is_a_distribution_over_the_bins():
     assert soft_label(0.0).sum() == pytest.approx(1.0)
     assert np.argmax(soft_label(-30.0)) < np.argmax(soft_label(30.0))
+
+
+def test_some_scenes_draw_the_cables_with_a_weaker_rim_or_flat():
+    rng = np.random.default_rng(5)
+    drawn = np.array([weakened_strength(rng) for _ in range(3000)])
+    assert ((drawn >= 0) & (drawn <= 1)).all()
+    assert np.mean(drawn == 1.0) == pytest.approx(1 - WEAKENED_SHARE, abs=0.03)
+    assert np.mean(drawn == 0.0) == pytest.approx(WEAKENED_SHARE / 3, abs=0.03)
+    between = drawn[(drawn > 0) & (drawn < 1)]
+    assert np.mean(between) == pytest.approx(0.5, abs=0.05)
