@@ -59,8 +59,10 @@ def test_two_cables_with_only_steep_crossings_are_traced_completely(cfg):
         {"blur_sigma": 1.5},
         {"lighting_gradient": 0.5},
         {"polarity": "dark_on_light"},
+        {"rim_strength": 0.0, "shading": 0.0},
+        {"rim_strength": 0.0, "shading": 0.0, "polarity": "dark_on_light"},
     ],
-    ids=["noise", "blur", "light", "dark-on-light"],
+    ids=["noise", "blur", "light", "dark-on-light", "flat", "flat-dark-on-light"],
 )
 def test_steep_crossings_survive_noise_blur_light_and_polarity(cfg, look):
     x0, x1 = _ends()
