@@ -370,7 +370,10 @@ class CableTracer:
             marked = len(points)
             since = max(1, marked - self._recent_points)
             prior = None
-            if self._guide is not None and (in_junction_prev or self._crowded_ahead(x, y, heading)):
+            # The guide reads the last HISTORY_WIDTHS of the trace: it is asked only once the
+            # trace is that long (at a hub, cables leave their plugs side by side).
+            guide_ready = self._guide is not None and travelled >= HISTORY_WIDTHS * w
+            if guide_ready and (in_junction_prev or self._crowded_ahead(x, y, heading)):
                 prior = self._guide_prior(x, y, heading, points)
             choice = self._best_heading(
                 x, y, heading, curvature, bend, own=own_flat, own_since=since, prior=prior

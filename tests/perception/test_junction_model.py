@@ -210,3 +210,55 @@ def test_the_tracer_consults_the_guide_near_other_cables_and_not_at_weight_zero(
     assert any(
         a.shape != b.shape or not np.allclose(a, b) for a, b in zip(plain, guided, strict=True)
     )
+
+
+class _CountingGuide:
+    """A guide with no opinion (every heading alike) that counts how often it is asked."""
+
+    def __init__(self) -> None:
+        self.calls = 0
+
+    def probabilities(self, crop: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        return np.full(len(HEADING_BINS_DEG), 1.0 / len(HEADING_BINS_DEG))
+
+
+def _guide_calls_from_the_first_end(paths: list[np.ndarray]) -> int:
+    """How often the tracer, guide on, asks the guide on the trace from ``paths[0]``'s start."""
+    from dataclasses import replace
+
+    from app.perception.connectors import arrival_labels, connectors_from_points
+    from app.perception.segmentation import segment_cables
+    from app.perception.tracer import CableTracer
+    from app.scenes.synthetic import SceneSpec, render_paths
+
+    spec = SceneSpec(width=900, height=400, table_level=40, cable_level=220, cable_width_px=9.0)
+    scene = render_paths(paths, spec, seed=2)
+    cfg = load_perception_config(None)
+    seg = segment_cables(scene.image, cfg.segmentation)
+    starts = connectors_from_points([tuple(p[0]) for p in paths])
+    tracer_cfg = replace(cfg.tracer, junction_guide_weight=1.0)
+    guide = _CountingGuide()
+    tracer = CableTracer(
+        seg,
+        starts,
+        np.zeros(seg.mask.shape, np.int32),
+        arrival_labels(seg, starts, tracer_cfg.arrive_radius_widths),
+        tracer_cfg,
+        guide,
+    )
+    trace = tracer.trace(starts[0])
+    assert len(trace.path) > 50  # it traced the cable
+    return guide.calls
+
+
+def test_the_guide_is_asked_only_once_the_trace_is_as_long_as_its_history():
+    w = 9.0
+    a = np.array([[60.0, 200.0], [860.0, 200.0]])
+    # Beside a from its start for 3 widths (as cables leave a hub's plugs), then away at 60°.
+    bend = np.array([60.0 + 3 * w, 200.0 + 1.3 * w])
+    b = np.vstack([[60.0, 200.0 + 1.3 * w], bend, bend + 160.0 * np.array([0.5, 0.866])])
+    assert _guide_calls_from_the_first_end([a, b]) == 0
+    # The same cable b crossing a steeply 30 widths on: asked there.
+    c = np.array([[60.0 + 30 * w - 100.0, 360.0], [60.0 + 30 * w + 100.0, 40.0]])
+    assert _guide_calls_from_the_first_end([a, c]) > 0
