@@ -174,12 +174,26 @@ def test_on_scenes_never_trained_on_it_finds_the_way_near_other_cables():
     assert within >= float(np.mean(straight_on <= 10.0)) + 0.25
 
 
+def _tracer(seg, starts, tracer_cfg, guide):
+    """A tracer over ``seg`` from ``starts``, with no hubs, asking ``guide`` as configured."""
+    from app.perception.connectors import arrival_labels
+    from app.perception.tracer import CableTracer
+
+    return CableTracer(
+        seg,
+        starts,
+        np.zeros(seg.mask.shape, np.int32),
+        arrival_labels(seg, starts, tracer_cfg.arrive_radius_widths),
+        tracer_cfg,
+        guide,
+    )
+
+
 def test_the_tracer_consults_the_guide_near_other_cables_and_not_at_weight_zero():
     from dataclasses import replace
 
-    from app.perception.connectors import arrival_labels, connectors_from_points
+    from app.perception.connectors import connectors_from_points
     from app.perception.segmentation import segment_cables
-    from app.perception.tracer import CableTracer
     from app.scenes.synthetic import render_scene, tier_spec
 
     cfg = load_perception_config(None)
@@ -190,14 +204,7 @@ def test_the_tracer_consults_the_guide_near_other_cables_and_not_at_weight_zero(
     model = JunctionModel(DEFAULT_MODEL_FILE)
 
     def traced(tracer_cfg, guide):
-        tracer = CableTracer(
-            seg,
-            starts,
-            np.zeros(seg.mask.shape, np.int32),
-            arrival_labels(seg, starts, tracer_cfg.arrive_radius_widths),
-            tracer_cfg,
-            guide,
-        )
+        tracer = _tracer(seg, starts, tracer_cfg, guide)
         return [tracer.trace(s).path for s in starts], tracer.guided_steps
 
     off = replace(cfg.tracer, junction_guide_weight=0.0)
@@ -227,9 +234,8 @@ def _guide_calls_from_the_first_end(paths: list[np.ndarray]) -> int:
     """How often the tracer, guide on, asks the guide on the trace from ``paths[0]``'s start."""
     from dataclasses import replace
 
-    from app.perception.connectors import arrival_labels, connectors_from_points
+    from app.perception.connectors import connectors_from_points
     from app.perception.segmentation import segment_cables
-    from app.perception.tracer import CableTracer
     from app.scenes.synthetic import SceneSpec, render_paths
 
     spec = SceneSpec(width=900, height=400, table_level=40, cable_level=220, cable_width_px=9.0)
@@ -239,15 +245,7 @@ def _guide_calls_from_the_first_end(paths: list[np.ndarray]) -> int:
     starts = connectors_from_points([tuple(p[0]) for p in paths])
     tracer_cfg = replace(cfg.tracer, junction_guide_weight=1.0)
     guide = _CountingGuide()
-    tracer = CableTracer(
-        seg,
-        starts,
-        np.zeros(seg.mask.shape, np.int32),
-        arrival_labels(seg, starts, tracer_cfg.arrive_radius_widths),
-        tracer_cfg,
-        guide,
-    )
-    trace = tracer.trace(starts[0])
+    trace = _tracer(seg, starts, tracer_cfg, guide).trace(starts[0])
     assert len(trace.path) > 50  # it traced the cable
     return guide.calls
 
