@@ -22,7 +22,7 @@ from scipy.spatial import cKDTree
 
 from app.config import SegmentationConfig, load_perception_config
 from app.evaluation.metric import resample_polyline
-from app.learning.segmenter_data import _camera_effects, random_spec
+from app.learning.segmenter_data import _camera_effects, random_spec, render_drawn_scene
 from app.perception.junction_model import (
     AHEAD_WIDTHS,
     HEADING_BINS_DEG,
@@ -31,7 +31,6 @@ from app.perception.junction_model import (
     soft_label,
 )
 from app.perception.segmenters import segment
-from app.scenes.synthetic import SceneError, render_scene
 
 NEAR_WIDTHS = 3.0
 """A point is "near" where another cable, or another part of its own, is this close."""
@@ -52,34 +51,31 @@ def weakened_strength(rng: np.random.Generator) -> float:
     return 0.0 if rng.random() < 1 / 3 else float(rng.uniform(0.0, 1.0))
 
 
+def _junction_spec(rng: np.random.Generator):
+    """A random spec of :func:`junction_scene`."""
+    spec = random_spec(rng)
+    width = int(rng.integers(1280, 1921))
+    height = round(width * rng.uniform(0.5, 0.7))
+    cable_w = round(math.exp(rng.uniform(math.log(6.0), math.log(14.0))), 2)
+    backdrop = "cluttered" if rng.random() < 0.5 else "plain"
+    return replace(
+        spec,
+        width=width,
+        height=height,
+        cable_width_px=cable_w,
+        backdrop=backdrop,
+        rim_strength=weakened_strength(rng),
+        shading=weakened_strength(rng),
+    )
+
+
 def junction_scene(seed: int) -> tuple[np.ndarray, dict]:
     """One randomised scene at 1280-1920 px wide, cables 6-14 px, on a cluttered table one
     time in two, with the cables' rim and shading each weakened or gone (flat cables, no
     edge line) in three scenes of five (else as :func:`app.learning.segmenter_data.random_spec`
     draws it), and its ground truth."""
     rng = np.random.default_rng([seed, 0x3C7])
-    for _ in range(20):
-        spec = random_spec(rng)
-        width = int(rng.integers(1280, 1921))
-        height = round(width * rng.uniform(0.5, 0.7))
-        cable_w = round(math.exp(rng.uniform(math.log(6.0), math.log(14.0))), 2)
-        backdrop = "cluttered" if rng.random() < 0.5 else "plain"
-        spec = replace(
-            spec,
-            width=width,
-            height=height,
-            cable_width_px=cable_w,
-            backdrop=backdrop,
-            rim_strength=weakened_strength(rng),
-            shading=weakened_strength(rng),
-        )
-        try:
-            scene = render_scene(spec, seed)
-            break
-        except SceneError:
-            continue
-    else:
-        raise SceneError(f"no junction training scene could be laid out from seed {seed}")
+    scene, spec = render_drawn_scene(rng, seed, _junction_spec, "junction training scene")
     return _camera_effects(rng, scene.image, spec.cable_width_px), scene.ground_truth
 
 

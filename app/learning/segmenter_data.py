@@ -98,18 +98,23 @@ def _camera_effects(rng: np.random.Generator, image: np.ndarray, cable_w: float)
     return image
 
 
+def render_drawn_scene(rng: np.random.Generator, seed: int, draw_spec, what: str):
+    """The scene of the first spec ``draw_spec(rng)`` draws that can be laid out (some random
+    combinations cannot: up to 20 draws), rendered from ``seed``, and that spec; else a
+    SceneError naming ``what``."""
+    for _ in range(20):
+        spec = draw_spec(rng)
+        try:
+            return render_scene(spec, seed), spec
+        except SceneError:
+            continue
+    raise SceneError(f"no {what} could be laid out from seed {seed}")
+
+
 def training_scene(seed: int) -> LabelledImage:
     """One randomised synthetic scene and its mask, all from ``seed``."""
     rng = np.random.default_rng([seed, 0x5E6])
-    for _ in range(20):  # some random combinations cannot be laid out: draw again
-        spec = random_spec(rng)
-        try:
-            scene = render_scene(spec, seed)
-            break
-        except SceneError:
-            continue
-    else:
-        raise SceneError(f"no training scene could be laid out from seed {seed}")
+    scene, spec = render_drawn_scene(rng, seed, random_spec, "training scene")
     mask = cable_mask(scene.ground_truth)
     image = _camera_effects(rng, scene.image, spec.cable_width_px)
     return LabelledImage(image=image, mask=mask)

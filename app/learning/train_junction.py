@@ -20,10 +20,11 @@ import numpy as np
 from app.learning.junction_data import DATA_VERSION, build_samples
 from app.learning.training import (
     add_common_arguments,
+    cached_arrays,
     check_common_arguments,
     export_onnx,
     require_torch,
-    warm_cosine_schedule,
+    train_steps,
     write_record,
 )
 from app.perception.junction_model import CROP_PX, DEFAULT_MODEL_FILE, HEADING_BINS_DEG
@@ -92,32 +93,18 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
     )
 
     model = JunctionNet(run.channels)
-    opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
-    sched = warm_cosine_schedule(torch, opt, run.steps)
-    history = []
-    model.train()
-    for step in range(1, run.steps + 1):
+
+    def step_loss():
         idx = rng.integers(0, len(x_train), run.batch)
         xb, yb = augment(x_train[idx], y_train[idx], rng)
         logits = model(torch.from_numpy(xb))
-        loss = -(torch.from_numpy(yb) * F.log_softmax(logits, dim=1)).sum(dim=1).mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        if step % 500 == 0 or step == run.steps:
-            err = heading_errors_deg(_predict(model, x_val), y_val)
-            within = float(np.mean(err <= 10.0))
-            history.append({"step": step, "loss": loss.item(), "val_within_10deg": within})
-            logger.info(
-                "step %d/%d: loss %.3f, validation within 10 deg %.3f, %.0f s",
-                step,
-                run.steps,
-                loss.item(),
-                within,
-                time.perf_counter() - t_start,
-            )
-            model.train()
+        return -(torch.from_numpy(yb) * F.log_softmax(logits, dim=1)).sum(dim=1).mean()
+
+    def validate() -> dict:
+        err = heading_errors_deg(_predict(model, x_val), y_val)
+        return {"val_within_10deg": float(np.mean(err <= 10.0))}
+
+    history = train_steps(torch, model, run, step_loss, validate, 500, t_start)
     export_onnx(
         model,
         out,
@@ -136,15 +123,10 @@ def train(run: JunctionTrainingRun, out: Path, cache: Path | None = None) -> dic
 
 def _dataset(run: JunctionTrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
     key = f"v{DATA_VERSION}-seed{run.seed}-s{run.scenes}x{run.samples_per_scene}"
-    path = cache / f"junction-samples-{key}.npz" if cache else None
-    if path is not None and path.is_file():
-        with np.load(path) as data:
-            return data["x"], data["y"]
-    x, y = build_samples(run.seed * 1_000_003, run.scenes, run.samples_per_scene, run.workers)
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, x=x, y=y)
-    return x, y
+    return cached_arrays(
+        cache / f"junction-samples-{key}.npz" if cache else None,
+        lambda: build_samples(run.seed * 1_000_003, run.scenes, run.samples_per_scene, run.workers),
+    )
 
 
 def _predict(model, x: np.ndarray) -> np.ndarray:

@@ -22,10 +22,11 @@ import numpy as np
 from app.learning.segmenter_data import CROP_PX, build_crops, sim_cell_crops
 from app.learning.training import (
     add_common_arguments,
+    cached_arrays,
     check_common_arguments,
     export_onnx,
     require_torch,
-    warm_cosine_schedule,
+    train_steps,
     write_record,
 )
 from app.perception.learned_segmentation import DEFAULT_MODEL_FILE, normalise_batch
@@ -101,11 +102,8 @@ def train(run: TrainingRun, out: Path, cache: Path | None = None) -> dict:
     )
 
     model = SegmenterNet(run.channels)
-    opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
-    sched = warm_cosine_schedule(torch, opt, run.steps)
-    history = []
-    model.train()
-    for step in range(1, run.steps + 1):
+
+    def step_loss():
         idx = rng.integers(0, len(x_train), run.batch)
         xb, yb = _augment(x_train[idx], y_train[idx], rng)
         inputs = torch.from_numpy(normalise_batch(xb))
@@ -115,23 +113,17 @@ def train(run: TrainingRun, out: Path, cache: Path | None = None) -> dict:
         bce = F.binary_cross_entropy_with_logits(logits, target)
         inter = (prob * target).sum(dim=(1, 2, 3))
         dice = 1 - (2 * inter + 1) / (prob.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
-        loss = bce + 0.5 * dice.mean()
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-        sched.step()
-        if step % 250 == 0 or step == run.steps:
-            val_iou = _validate(model, x_val, y_val)
-            history.append({"step": step, "loss": loss.item(), "val_iou": val_iou})
-            logger.info(
-                "step %d/%d: loss %.4f, validation IoU %.3f, %.0f s",
-                step,
-                run.steps,
-                loss.item(),
-                val_iou,
-                time.perf_counter() - t_start,
-            )
-            model.train()
+        return bce + 0.5 * dice.mean()
+
+    history = train_steps(
+        torch,
+        model,
+        run,
+        step_loss,
+        lambda: {"val_iou": _validate(model, x_val, y_val)},
+        250,
+        t_start,
+    )
     export_onnx(
         model,
         out,
@@ -152,18 +144,15 @@ def _dataset(run: TrainingRun, cache: Path | None) -> tuple[np.ndarray, np.ndarr
         f"seed{run.seed}-s{run.scenes}x{run.crops_per_scene}"
         f"-sim{run.sim_frames}x{run.crops_per_sim_frame}"
     )
-    path = cache / f"segmenter-crops-{key}.npz" if cache else None
-    if path is not None and path.is_file():
-        with np.load(path) as data:
-            return data["x"], data["y"]
-    x, y = build_crops(run.seed * 1_000_003, run.scenes, run.crops_per_scene, run.workers)
-    if run.sim_frames:
-        xs, ys = sim_cell_crops(run.seed * 1_000_003, run.sim_frames, run.crops_per_sim_frame)
-        x, y = np.concatenate([x, xs]), np.concatenate([y, ys])
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, x=x, y=y)
-    return x, y
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        x, y = build_crops(run.seed * 1_000_003, run.scenes, run.crops_per_scene, run.workers)
+        if run.sim_frames:
+            xs, ys = sim_cell_crops(run.seed * 1_000_003, run.sim_frames, run.crops_per_sim_frame)
+            x, y = np.concatenate([x, xs]), np.concatenate([y, ys])
+        return x, y
+
+    return cached_arrays(cache / f"segmenter-crops-{key}.npz" if cache else None, build)
 
 
 def _validate(model, x_val: np.ndarray, y_val: np.ndarray) -> float:

@@ -1,5 +1,6 @@
 """What the two trainers (train_segmenter, train_junction) share: PyTorch on demand, the
-learning-rate schedule, the ONNX export and the training record written beside the model.
+cached training arrays, the optimiser and its schedule with the loop of steps, the ONNX export
+and the training record written beside the model.
 
 PyTorch is a training-only dependency (requirements-train.txt): it is imported here only when
 a training run starts, and its absence is one clear error.
@@ -9,12 +10,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 from app.errors import TraceError
+
+logger = logging.getLogger(__name__)
 
 
 def require_torch():
@@ -36,6 +43,61 @@ def warm_cosine_schedule(torch, optimiser, steps: int):
         optimiser,
         lambda s: min(1.0, (s + 1) / warm) * 0.5 * (1.0 + math.cos(math.pi * s / steps)),
     )
+
+
+def cached_arrays(
+    path: Path | None, build: Callable[[], tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The (x, y) arrays kept in ``path`` (an .npz file), else ``build()``'s, then kept there
+    (no cache when ``path`` is None)."""
+    if path is not None and path.is_file():
+        with np.load(path) as data:
+            return data["x"], data["y"]
+    x, y = build()
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, x=x, y=y)
+    return x, y
+
+
+def train_steps(
+    torch,
+    model,
+    run,
+    step_loss: Callable[[], object],
+    validate: Callable[[], dict],
+    every: int,
+    t_start: float,
+) -> list[dict]:
+    """``run.steps`` steps of AdamW (``run.learning_rate``, weight decay 1e-4) under
+    :func:`warm_cosine_schedule`, each on the loss tensor ``step_loss()`` gives. Every
+    ``every`` steps and at the last, ``validate()``'s figures are logged and added to the
+    history (with the step and its loss), and the model is put back in training mode. Returns
+    the history."""
+    opt = torch.optim.AdamW(model.parameters(), lr=run.learning_rate, weight_decay=1e-4)
+    sched = warm_cosine_schedule(torch, opt, run.steps)
+    history: list[dict] = []
+    model.train()
+    for step in range(1, run.steps + 1):
+        loss = step_loss()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        if step % every == 0 or step == run.steps:
+            figures = validate()
+            history.append({"step": step, "loss": loss.item(), **figures})
+            shown = ", ".join(f"{k} {v:.3f}" for k, v in figures.items())
+            logger.info(
+                "step %d/%d: loss %.4f, %s, %.0f s",
+                step,
+                run.steps,
+                loss.item(),
+                shown,
+                time.perf_counter() - t_start,
+            )
+            model.train()
+    return history
 
 
 def export_onnx(model, out: Path, example, input_name: str, dynamic_axes: dict) -> None:
