@@ -61,7 +61,8 @@ def _mean_std(mean: Any, std: Any) -> str:
 
 def bench_markdown(bench: dict) -> str:
     """A Markdown table of ``bench`` (CONTRACTS.md §4), one row per tier, numeric tiers first:
-    tier, trials, initial % (± std where the bench has it), final % ± std, episodes with every
+    tier, trials, initial % (± std where the bench has it), final % ± std, the mean of each
+    trial's best step (its highest percent at any step, where the bench has it), episodes with every
     cable correct, declutter / dilation / push per trial, crossings and tangential crossings
     per scene, perception seconds per cable, wall seconds per episode, failed trials."""
     head = (
@@ -74,6 +75,7 @@ def bench_markdown(bench: dict) -> str:
         "trials",
         "initial %",
         "final %",
+        "best step %",
         "all correct",
         "declutter",
         "dilation",
@@ -102,6 +104,7 @@ def bench_markdown(bench: dict) -> str:
             "–" if trials is None else _md(trials),
             _mean_std(row.get("initial_mean"), row.get("initial_std")),
             _mean_std(row.get("final_mean"), row.get("final_std")),
+            _f(row.get("best_step_mean")),
             ac,
             _f(prims.get("declutter")),
             _f(prims.get("dilation")),

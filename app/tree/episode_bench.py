@@ -7,12 +7,14 @@ and the stress tiers ``stress6`` and ``stress8`` (tier-4 statistics with 6 or 8 
 four hubs). Trials run in ``workers`` processes; the results do not depend on their number.
 
 Per tier it reports (CONTRACTS.md §4): the mean percent correct before the first primitive
-(initial) and at the end (final) with their standard deviations, the trials with every cable
-correct, primitives per trial by type, the scenes' crossings and tangential crossings,
-perception time per cable, wall time per episode, and the trials that failed (an error, or
-an episode ended by a fault). ``--baseline one-way`` runs the same scenes with the ablation's
-baseline (:mod:`app.perception.one_way`). ``bench.json``, ``bench.md``, ``bench.png`` and
-every trial's figures (``trials.json``) go to the output folder.
+(initial) and at the end (final) with their standard deviations, the mean of each trial's
+best step (the highest percent correct any of its steps reached: what the tree lost by not
+stopping there, which it cannot know from the image), the trials with every cable correct,
+primitives per trial by type, the scenes' crossings and tangential crossings, perception time
+per cable, wall time per episode, and the trials that failed (an error, or an episode ended
+by a fault). ``--baseline one-way`` runs the same scenes with the ablation's baseline
+(:mod:`app.perception.one_way`). ``bench.json``, ``bench.md``, ``bench.png`` and every
+trial's figures (``trials.json``) go to the output folder.
 """
 
 from __future__ import annotations
@@ -152,12 +154,17 @@ def summarise(rows: list[dict[str, Any]], tiers: list[str]) -> dict[str, dict[st
         scored = [r for r in mine if r.get("initial") is not None and r.get("final") is not None]
         initial = [r["initial"] for r in scored]
         final = [r["final"] for r in scored]
+        # The highest percent any step of a trial reached (scored against the truth, so it is
+        # a measure of the bench, not something the tree knows): how much a stopping rule that
+        # knew when the answer was at its best could keep, against the final.
+        best = [max(r["percent_by_step"]) for r in scored if r.get("percent_by_step")]
         table[key] = {
             "trials": len(mine),
             "initial_mean": _mean(initial),
             "initial_std": _std(initial),
             "final_mean": _mean(final),
             "final_std": _std(final),
+            "best_step_mean": _mean(best),
             "all_correct": sum(bool(r.get("all_correct")) for r in scored),
             "primitives": {
                 p.value: round(float(np.mean([r["primitives"][p.value] for r in scored])), 2)

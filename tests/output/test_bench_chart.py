@@ -41,7 +41,9 @@ def make_bench():
         "tiers": {
             "stress8": tier_row(30.0, 40.0, 10.0, trials=5),
             "10": tier_row(50.0, 75.0, 0.0),
-            "2": tier_row(25.0, 100.0, 0.0, initial_std=4.25, failed_trials=2),
+            "2": tier_row(
+                25.0, 100.0, 0.0, initial_std=4.25, failed_trials=2, best_step_mean=100.0
+            ),
             "stress6": tier_row(35.0, 45.0, 5.0, trials=5),
             "1": tier_row(71.2, 98.4, 3.1),
         },
@@ -62,6 +64,7 @@ def test_markdown_has_one_row_per_tier_numeric_tiers_first():
     assert one["trials"] == "13"
     assert one["initial %"] == "71.2"
     assert one["final %"] == "98.4 ± 3.1"
+    assert one["best step %"] == "–"  # a bench.json from before the column, or without steps
     assert one["all correct"] == "11/13"
     assert (one["declutter"], one["dilation"], one["push"]) == ("0.0", "0.2", "1.9")
     assert (one["crossings"], one["tangential"]) == ("12.3", "2.1")
@@ -71,6 +74,7 @@ def test_markdown_has_one_row_per_tier_numeric_tiers_first():
     two = dict(zip(columns, cells[1], strict=True))
     assert two["initial %"] == "25.0 ± 4.2" or two["initial %"] == "25.0 ± 4.3"
     assert two["final %"] == "100.0 ± 0.0"
+    assert two["best step %"] == "100.0"
     assert two["failed"] == "2"
     assert dict(zip(columns, cells[4], strict=True))["trials"] == "5"
 

@@ -28,8 +28,9 @@ def test_unknown_tiers_and_empty_benches_are_refused():
         trial_specs(["1"], 0, "none", 0)
 
 
-def _row(tier, initial, final, all_correct, push, failed=False):
+def _row(tier, initial, final, all_correct, push, failed=False, by_step=None):
     return {
+        "percent_by_step": by_step if by_step is not None else [initial, final],
         "tier": tier,
         "seed": 0,
         "failed": failed,
@@ -57,6 +58,17 @@ def test_the_summary_has_the_contracts_fields_and_means():
     assert table["primitives"] == {"declutter": 0.0, "dilation": 0.0, "push": 3.0}
     for key in ("crossings_mean", "tangential_mean", "perception_s_per_cable", "episode_wall_s"):
         assert table[key] is not None
+
+
+def test_the_summary_keeps_each_trials_best_step_beside_its_final():
+    rows = [
+        _row("3", 80.0, 50.0, False, 3, by_step=[80.0, 100.0, 70.0, 50.0]),
+        _row("3", 60.0, 70.0, False, 2, by_step=[60.0, 65.0, 70.0]),
+        _row("3", 90.0, 90.0, False, 0, by_step=[]),  # no steps recorded: left out
+    ]
+    table = summarise(rows, ["3"])["3"]
+    assert table["best_step_mean"] == 85.0
+    assert table["final_mean"] == 70.0
 
 
 def test_each_finished_trial_is_on_disk_before_the_next_one_runs(tmp_path, monkeypatch):
