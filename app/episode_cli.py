@@ -240,6 +240,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_push(args: argparse.Namespace) -> int:
+    """Single pushes from the same start; push_bench.json and a table per tier."""
+    from app.tree.episode_bench import parse_tiers
+    from app.tree.push_bench import push_bench_markdown, run_push_bench
+    from app.tree.tree_config import load_trace_config
+
+    tiers = parse_tiers(args.tiers)
+    config = load_trace_config(args.config, args.robot_config, args.tree_config)
+    out = Path(args.out) if args.out else REPO_ROOT / "runs" / "bench-push"
+    _, rows = run_push_bench(tiers, args.scenes, args.pushes, args.seed, config, out)
+    sys.stdout.write(push_bench_markdown(rows))
+    sys.stdout.write(
+        f"(seed {args.seed}: the closed-loop bench's scenes, no objects; each push from the "
+        f"scene's first state; change in percent correct: mean ± standard deviation)\n"
+    )
+    sys.stdout.write(f"wrote {out / 'push_bench.json'}\n")
+    return 0
+
+
 def _add_baseline_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--baseline",
@@ -303,3 +322,16 @@ def add_episode_commands(sub) -> None:
     _add_config_options(p)
     _add_baseline_option(p)
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser(
+        "bench-push",
+        help="single Divergence Pushes from the same start, push by push: the change in percent "
+        "correct, how far the two cables still lie side by side, displacements",
+    )
+    p.add_argument("--tiers", default="3,4", help="e.g. 3,4 or stress6")
+    p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
+    p.add_argument("--pushes", type=count_arg, default=3, help="pushes per scene (default 3)")
+    p.add_argument("--seed", type=seed_arg, default=0)
+    p.add_argument("--out", help="write push_bench.json here (default: runs/bench-push)")
+    _add_config_options(p)
+    p.set_defaults(func=cmd_bench_push)

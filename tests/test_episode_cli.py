@@ -127,6 +127,9 @@ def _exit_status(argv) -> int:
         ["bench", "--workers", "-3"],
         ["bench-perception", "--per-tier", "-2"],
         ["bench-scenes", "--seeds", "0"],
+        ["bench-push", "--tiers", "7"],
+        ["bench-push", "--scenes", "0"],
+        ["bench-push", "--pushes", "0"],
         ["tree", "--render", "/proc/no/such/tree.dot"],
     ],
 )
@@ -163,7 +166,8 @@ def test_a_bench_whose_every_trial_failed_exits_non_zero(tmp_path, capsys, monke
 
 
 @pytest.mark.parametrize(
-    "command", ["episode", "bench", "scene", "bench-perception", "bench-scenes", "bench-sim"]
+    "command",
+    ["episode", "bench", "bench-push", "scene", "bench-perception", "bench-scenes", "bench-sim"],
 )
 @pytest.mark.parametrize("seed", ["-1", "two"])
 def test_a_bad_seed_is_one_line_naming_the_option(command, seed, capsys):

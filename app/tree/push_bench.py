@@ -1,0 +1,363 @@
+"""``python run.py bench-push``: what one Divergence Push does to a scene, push by push.
+
+The closed-loop bench (:mod:`app.tree.episode_bench`) measures whole episodes, where every
+primitive starts from wherever the one before left the cables, and one push can move the
+answer by 30 points either way: two settings compare only over many episodes. This bench
+starts every push from the same state instead. For each seeded scene of the chosen tiers (the
+simulated cell with the robot, no objects, the closed-loop bench's scenes for the same seed)
+the first image is traced once; then each of its tangential divergence points that has a push
+plan (up to ``pushes_per_scene`` of them, in the order perception reports them) is pushed on
+its own: the scene is laid out and settled again from its seed (the same start; the first
+push uses the scene as it is), the Divergence Push is planned by the skill and run through
+the gated pybullet backend, and the scene is captured, traced and scored again. Per push:
+
+- the change in percent correct of the whole scene (CONTRACTS.md §3): what the tree gains or
+  loses by the push;
+- how long the two true cables nearest the point lie side by side (centrelines within
+  ``SIDE_BY_SIDE_WIDTHS`` cable widths of each other) within ``LOCAL_WIDTHS`` widths of the
+  push's path, before and after: a push that parts them shortens it (the simulator's state
+  is read for this and for the score only);
+- whether perception still reports a divergence point within ``POINT_NEAR_WIDTHS`` measured
+  widths of the push's path (what the tree would see);
+- the cables' largest displacement near the push's path, farther, and far away
+  (:func:`app.backends.sim_bench.displacement_by_distance`).
+
+Two configs (``--config``, ``--robot-config``) run on the same seed push the same points from
+the same states as long as the divergence settings agree, so their records compare push by
+push. The records go to ``push_bench.json``; the printed table has one row per tier.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from app.errors import TraceError
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.metric import resample_polyline, score_scene
+from app.perception.pipeline import PerceptionResult, perceive
+from app.perception.push_plan import PushPlan
+from app.progress import show_progress
+from app.tree.episode_bench import tier_and_cables, trial_specs
+from app.tree.tree_config import TraceConfig
+
+log = logging.getLogger(__name__)
+
+#: Two true centrelines closer than this many cable widths lie side by side (or on each other).
+SIDE_BY_SIDE_WIDTHS = 1.5
+#: The side-by-side length is measured within this many cable widths of the push's path.
+LOCAL_WIDTHS = 10.0
+#: A divergence point within this many measured widths of the push's path is still there.
+POINT_NEAR_WIDTHS = 4.0
+#: A push changed the percent correct when it moved it by more than this many points.
+CHANGE_POINTS = 1.0
+
+
+class PushBenchError(TraceError):
+    """The push bench cannot run as asked."""
+
+
+@dataclass(frozen=True)
+class PushRecord:
+    """One push of the bench (``planned`` False: the skill could not plan it, ``message``
+    says why; the after-push fields are then None)."""
+
+    tier: str
+    seed: int
+    point: int  # the divergence point's index in the scene's first result
+    xy: tuple[float, float]
+    planned: bool
+    completed: bool
+    message: str
+    percent_before: float
+    percent_after: float | None
+    side_by_side_before_widths: float
+    side_by_side_after_widths: float | None
+    point_still_near: bool | None
+    moved_mm: tuple[float, float, float] | None  # within 3 cm of the path, 3-10 cm, beyond
+    wall_s: float
+
+
+def _distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Each point's distance to the dense polyline ``path`` (its nearest vertex)."""
+    if len(points) == 0:
+        return np.zeros(0)
+    return cKDTree(np.asarray(path, np.float64)).query(points)[0]
+
+
+def nearest_two_cables(gt: SceneGroundTruth, xy: Sequence[float]) -> tuple[int, int] | None:
+    """The indices of the two true cables that pass nearest ``xy`` (None with fewer than two)."""
+    if len(gt.cables) < 2:
+        return None
+    d = [float(np.min(np.linalg.norm(c.path - np.asarray(xy), axis=1))) for c in gt.cables]
+    first, second = np.argsort(d)[:2]
+    return int(first), int(second)
+
+
+def side_by_side_widths(
+    gt: SceneGroundTruth, pair: tuple[int, int], push_path_px: np.ndarray
+) -> float:
+    """How long (in cable widths) the true cables ``pair`` lie within ``SIDE_BY_SIDE_WIDTHS``
+    widths of each other inside ``LOCAL_WIDTHS`` widths of ``push_path_px``: the mean of the
+    two ways round."""
+    w = gt.cable_width_px
+    a, b = (resample_polyline(gt.cables[k].path) for k in pair)
+    lengths = []
+    for one, other in ((a, b), (b, a)):
+        if len(one) < 2 or len(other) < 2:
+            lengths.append(0.0)
+            continue
+        step = float(np.linalg.norm(np.diff(one, axis=0), axis=1).mean())
+        local = _distance_to_path(one, push_path_px) <= LOCAL_WIDTHS * w
+        close = cKDTree(other).query(one)[0] <= SIDE_BY_SIDE_WIDTHS * w
+        lengths.append(float(np.count_nonzero(local & close)) * step / w)
+    return float(np.mean(lengths))
+
+
+def point_still_near(result: PerceptionResult, push_path_px: np.ndarray) -> bool:
+    """Whether ``result`` has a divergence point within ``POINT_NEAR_WIDTHS`` of the path."""
+    points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
+    reach = POINT_NEAR_WIDTHS * max(result.cable_width_px, 1.0)
+    return bool(len(points)) and bool(np.any(_distance_to_path(points, push_path_px) <= reach))
+
+
+def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[str, Any]]:
+    """One row per tier: pushes tried, planned and completed; the change in percent correct
+    (mean, standard deviation, and how many pushes raised or lowered it by more than
+    ``CHANGE_POINTS``); side-by-side length before and after; the share of pushes after which
+    a point is still near; mean displacements; wall seconds per push."""
+    rows = []
+    for tier in tiers:
+        mine = [r for r in records if r.tier == tier]
+        ran = [r for r in mine if r.planned and r.percent_after is not None]
+        delta = [r.percent_after - r.percent_before for r in ran]  # type: ignore[operator]
+        moved = np.array([r.moved_mm for r in ran if r.moved_mm is not None]).reshape(-1, 3)
+
+        def mean(values: Sequence[float]) -> float | None:
+            return float(np.mean(values)) if len(values) else None
+
+        rows.append(
+            {
+                "tier": tier,
+                "scenes": len({r.seed for r in mine}),
+                "pushes": len(mine),
+                "planned": len(ran),
+                "completed": sum(r.completed for r in ran),
+                "change_mean": mean(delta),
+                "change_std": float(np.std(delta)) if delta else None,
+                "raised": sum(d > CHANGE_POINTS for d in delta),
+                "lowered": sum(d < -CHANGE_POINTS for d in delta),
+                "side_by_side_before": mean([r.side_by_side_before_widths for r in ran]),
+                "side_by_side_after": mean(
+                    [
+                        r.side_by_side_after_widths
+                        for r in ran
+                        if r.side_by_side_after_widths is not None
+                    ]
+                ),
+                "point_still_near": mean([float(bool(r.point_still_near)) for r in ran]),
+                "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
+                "wall_s": mean([r.wall_s for r in mine]),
+            }
+        )
+    return rows
+
+
+def _f(value: float | None, digits: int = 1) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The summary rows as a Markdown table."""
+    cols = [
+        "tier",
+        "scenes",
+        "pushes planned / tried",
+        "completed",
+        "change in % correct",
+        "raised / lowered",
+        "side by side, widths: before → after",
+        "point still near",
+        "moved mm: <3 / 3-10 / >10 cm",
+        "wall s/push",
+    ]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 9) + "|"]
+    for r in rows:
+        moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
+        near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
+        change = _f(r["change_mean"]) + (
+            "" if r["change_std"] is None else f" ± {r['change_std']:.1f}"
+        )
+        cells = [
+            r["tier"],
+            str(r["scenes"]),
+            f"{r['planned']} / {r['pushes']}",
+            str(r["completed"]),
+            change,
+            f"{r['raised']} / {r['lowered']}",
+            f"{_f(r['side_by_side_before'])} → {_f(r['side_by_side_after'])}",
+            near,
+            moved,
+            _f(r["wall_s"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+class _Cell:
+    """One settled scene with the robot behind the gate, for one push (closed with
+    :meth:`close`)."""
+
+    def __init__(self, tier: int, seed: int, n_cables: int | None, config: TraceConfig) -> None:
+        from app.backends.camera_projection import CameraTableProjection
+        from app.backends.factory import make_backend
+        from app.robot.kinematics import YumiKinematics
+        from app.sim.camera import Camera, load_camera_config
+        from app.sim.cell_config import load_cell_config
+        from app.sim.sim_scene import settled_scene_world
+
+        cell = load_cell_config()
+        self.camera = Camera(load_camera_config())
+        self.world, _ = settled_scene_world(tier, seed, "none", cell, n_cables, robot=True)
+        self.kin = YumiKinematics(config.robot)
+        self.backend = make_backend(
+            "pybullet",
+            kin=self.kin,
+            cfg=config.robot,
+            world=self.world,
+            camera=self.camera,
+            render_seed=seed,
+        )
+        self.projection = CameraTableProjection(self.camera, cell.table.surface_z_m)
+        self.tier, self.seed = tier, seed
+
+    def truth(self) -> SceneGroundTruth:
+        from app.sim.ground_truth import scene_ground_truth
+
+        record = scene_ground_truth(self.world, self.camera, tier=self.tier, seed=self.seed)
+        return SceneGroundTruth.from_dict(record, "the simulated scene")
+
+    def close(self) -> None:
+        self.backend.close()
+
+
+def _push_once(
+    cell: _Cell,
+    tier_key: str,
+    k: int,
+    plan: PushPlan,
+    before: tuple[SceneGroundTruth, float],
+    config: TraceConfig,
+    started: float,
+) -> PushRecord:
+    """Push ``plan`` in ``cell`` (at its start state) and measure it; ``before`` is the
+    start's truth and percent correct."""
+    from app.backends.sim_bench import displacement_by_distance
+    from skills.divergence_push import DivergencePush
+    from skills.sequence import execute_plan
+
+    gt0, percent0 = before
+    path = np.asarray(plan.path, np.float64)
+    pair = nearest_two_cables(gt0, plan.through_xy)
+    side0 = side_by_side_widths(gt0, pair, path) if pair else 0.0
+    common = dict(tier=tier_key, seed=cell.seed, point=k, xy=plan.through_xy)
+    skill = DivergencePush(cell.kin, config.robot).plan(plan, cell.projection)
+    if not skill.ok:
+        return PushRecord(
+            **common,
+            planned=False,
+            completed=False,
+            message=skill.outcome.message,
+            percent_before=percent0,
+            percent_after=None,
+            side_by_side_before_widths=side0,
+            side_by_side_after_widths=None,
+            point_still_near=None,
+            moved_mm=None,
+            wall_s=time.perf_counter() - started,
+        )
+    points0 = cell.world.all_cable_points()
+    outcome = execute_plan(cell.backend, skill)
+    points1 = cell.world.all_cable_points()
+    on_table = np.array([cell.projection.pixel_to_table(p) for p in path])
+    moved = displacement_by_distance(points0, points1, on_table)
+    result1 = perceive(cell.backend.capture_image(), config.perception)
+    gt1 = cell.truth()
+    percent1 = score_scene(gt1, [c.path for c in result1.cables]).percent_correct
+    return PushRecord(
+        **common,
+        planned=True,
+        completed=outcome.ok,
+        message=outcome.message,
+        percent_before=percent0,
+        percent_after=percent1,
+        side_by_side_before_widths=side0,
+        side_by_side_after_widths=side_by_side_widths(gt1, pair, path) if pair else 0.0,
+        point_still_near=point_still_near(result1, path),
+        moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
+        wall_s=time.perf_counter() - started,
+    )
+
+
+def run_push_bench(
+    tiers: Sequence[str],
+    scenes_per_tier: int,
+    pushes_per_scene: int,
+    seed: int,
+    config: TraceConfig,
+    out_dir: Path | None = None,
+) -> tuple[list[PushRecord], list[dict[str, Any]]]:
+    """Run the bench (module docstring); the records and the per-tier summary, also written
+    to ``out_dir / "push_bench.json"`` when given."""
+    if pushes_per_scene < 1:
+        raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
+    specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
+    records: list[PushRecord] = []
+    show_progress(0, len(specs), "scenes")
+    for n, spec in enumerate(specs):
+        tier, n_cables = tier_and_cables(spec.tier_key)
+        cell = _Cell(tier, spec.seed, n_cables, config)
+        try:
+            result0 = perceive(cell.backend.capture_image(), config.perception)
+            gt0 = cell.truth()
+            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
+            chosen = [
+                (k, plan) for k, plan in enumerate(result0.plans) if isinstance(plan, PushPlan)
+            ][:pushes_per_scene]
+            for i, (k, plan) in enumerate(chosen):
+                started = time.perf_counter()
+                if i > 0:  # the first push finds the scene at its start; the others rebuild it
+                    cell.close()
+                    cell = _Cell(tier, spec.seed, n_cables, config)
+                record = _push_once(cell, spec.tier_key, k, plan, (gt0, percent0), config, started)
+                log.info(
+                    "tier %s seed %d point %d: %s -> %s%%",
+                    spec.tier_key,
+                    spec.seed,
+                    k,
+                    f"{record.percent_before:.1f}",
+                    _f(record.percent_after),
+                )
+                records.append(record)
+        finally:
+            cell.close()
+        show_progress(n + 1, len(specs), "scenes")
+    rows = summarise(records, tiers)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        doc = {
+            "seed": seed,
+            "scenes_per_tier": scenes_per_tier,
+            "pushes_per_scene": pushes_per_scene,
+        }
+        doc |= {"tiers": rows, "pushes": [asdict(r) for r in records]}
+        (out_dir / "push_bench.json").write_text(json.dumps(doc, indent=1))
+    return records, rows
