@@ -19,6 +19,8 @@ the gated pybullet backend, and the scene is captured, traced and scored again. 
   is read for this and for the score only);
 - whether perception still reports a divergence point within ``POINT_NEAR_WIDTHS`` measured
   widths of the push's path (what the tree would see);
+- the scene's crossings and tangential crossings (of the true centrelines), before and after:
+  whether the push left the scene simpler or harder for the next image;
 - the cables' largest displacement near the push's path, farther, and far away
   (:func:`app.backends.sim_bench.displacement_by_distance`).
 
@@ -82,6 +84,10 @@ class PushRecord:
     side_by_side_before_widths: float
     side_by_side_after_widths: float | None
     point_still_near: bool | None
+    crossings_before: int
+    crossings_after: int | None
+    tangential_before: int
+    tangential_after: int | None
     moved_mm: tuple[float, float, float] | None  # within 3 cm of the path, 3-10 cm, beyond
     wall_s: float
 
@@ -133,7 +139,8 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
     """One row per tier: pushes tried, planned and completed; the change in percent correct
     (mean, standard deviation, and how many pushes raised or lowered it by more than
     ``CHANGE_POINTS``); side-by-side length before and after; the share of pushes after which
-    a point is still near; mean displacements; wall seconds per push."""
+    a point is still near; the scene's crossings and tangential crossings before and after;
+    mean displacements; wall seconds per push."""
     rows = []
     for tier in tiers:
         mine = [r for r in records if r.tier == tier]
@@ -164,6 +171,14 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
                     ]
                 ),
                 "point_still_near": mean([float(bool(r.point_still_near)) for r in ran]),
+                "crossings_before": mean([r.crossings_before for r in ran]),
+                "crossings_after": mean(
+                    [r.crossings_after for r in ran if r.crossings_after is not None]
+                ),
+                "tangential_before": mean([r.tangential_before for r in ran]),
+                "tangential_after": mean(
+                    [r.tangential_after for r in ran if r.tangential_after is not None]
+                ),
                 "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
                 "wall_s": mean([r.wall_s for r in mine]),
             }
@@ -186,10 +201,11 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
         "raised / lowered",
         "side by side, widths: before → after",
         "point still near",
+        "crossings (tangential): before → after",
         "moved mm: <3 / 3-10 / >10 cm",
         "wall s/push",
     ]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 9) + "|"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 10) + "|"]
     for r in rows:
         moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
         near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
@@ -205,6 +221,8 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
             f"{r['raised']} / {r['lowered']}",
             f"{_f(r['side_by_side_before'])} → {_f(r['side_by_side_after'])}",
             near,
+            f"{_f(r['crossings_before'])} ({_f(r['tangential_before'])}) → "
+            f"{_f(r['crossings_after'])} ({_f(r['tangential_after'])})",
             moved,
             _f(r["wall_s"]),
         ]
@@ -281,6 +299,10 @@ def _push_once(
             side_by_side_before_widths=side0,
             side_by_side_after_widths=None,
             point_still_near=None,
+            crossings_before=gt0.crossings,
+            crossings_after=None,
+            tangential_before=gt0.tangential_crossings,
+            tangential_after=None,
             moved_mm=None,
             wall_s=time.perf_counter() - started,
         )
@@ -302,6 +324,10 @@ def _push_once(
         side_by_side_before_widths=side0,
         side_by_side_after_widths=side_by_side_widths(gt1, pair, path) if pair else 0.0,
         point_still_near=point_still_near(result1, path),
+        crossings_before=gt0.crossings,
+        crossings_after=gt1.crossings,
+        tangential_before=gt0.tangential_crossings,
+        tangential_after=gt1.tangential_crossings,
         moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
         wall_s=time.perf_counter() - started,
     )

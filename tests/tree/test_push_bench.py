@@ -91,6 +91,10 @@ def _record(tier, before, after, planned=True, side=(10.0, 4.0), near=True):
         side_by_side_before_widths=side[0],
         side_by_side_after_widths=side[1] if planned else None,
         point_still_near=near if planned else None,
+        crossings_before=30,
+        crossings_after=24 if planned else None,
+        tangential_before=3,
+        tangential_after=2 if planned else None,
         moved_mm=(20.0, 10.0, 2.0) if planned else None,
         wall_s=10.0,
     )
@@ -111,11 +115,14 @@ def test_the_summary_counts_raised_and_lowered_and_leaves_out_unplanned_pushes()
     assert row["side_by_side_after"] == pytest.approx(14.0 / 3)
     assert row["point_still_near"] == pytest.approx(2 / 3)
     assert row["moved_mm"] == [20.0, 10.0, 2.0]
+    assert (row["crossings_before"], row["crossings_after"]) == (30.0, 24.0)
+    assert (row["tangential_before"], row["tangential_after"]) == (3.0, 2.0)
     table = push_bench_markdown(summarise(records, ["3", "4"]))
     lines = [
         line for line in table.splitlines() if line.startswith("| 3") or line.startswith("| 4")
     ]
     assert "3 / 4" in lines[0] and "1 / 1" in lines[0] and "67%" in lines[0]
+    assert "30.0 (3.0) → 24.0 (2.0)" in lines[0]
     assert "0 / 0" in lines[1] and "–" in lines[1]  # a tier without pushes
 
 
