@@ -222,6 +222,9 @@ class PlanConfig:
     push_search_radius_widths: float = bounded(
         2.0, 200.0, "the push starts within this distance of the divergence point"
     )
+    push_beyond_share: float = bounded(
+        0.05, 1.0, "the push goes on beyond d for this share of its approach's length"
+    )
     dilation_open_widths: float = bounded(
         0.2, 20.0, "open space is farther than this from any cable (tau_o; at least d_safe)"
     )

@@ -151,6 +151,9 @@ plans:
   ridge_threshold: 0.3
   # the push starts within this distance of the divergence point [2..200]
   push_search_radius_widths: 30.0
+  # the push goes on beyond the divergence point for this share of its approach's length
+  # (1: the same distance, the paper's push) [0.05..1]
+  push_beyond_share: 1.0
   # open space is farther than this from any cable (tau_o; at least d_safe) [0.2..20]
   dilation_open_widths: 1.6
   # an open region smaller than this leaves no room for the gripper (alpha_min) [0..10000]

@@ -7,8 +7,9 @@ wedge the two cables make on one side of d, at least d_safe (the gripper's width
 cable and within the search radius. "Inside the wedge" is between the two tangent lines or,
 where the cables bend away from their tangents before the wedge is wide enough for the
 gripper, between the traced cables themselves (the region the two traces enclose on that side
-of d). The gripper slides from the start through d and on by the same distance beyond d,
-along the push direction, so that the two cables are spread apart.
+of d). The gripper slides from the start through d and on by the same distance beyond d
+(the paper's push; ``push_beyond_share`` of it when configured shorter), along the push
+direction, so that the two cables are spread apart.
 
 The approach is a straight line when it can be. When the straight line would pass within
 d_safe of a cable away from d, or run over one cable alone, the approach follows the ridge
@@ -67,7 +68,7 @@ _TOUCH_WIDTHS = 0.25
 _TOGETHER_WIDTHS = 1.0
 # The push direction is that of the approach over its last this many cable widths.
 _DIRECTION_WIDTHS = 2.0
-# When the part beyond d must be cut short, it keeps at least this share of the approach.
+# When the part beyond d must be cut short, it keeps at least this share of its planned length.
 _MIN_DEPARTURE_SHARE = 0.5
 
 
@@ -94,6 +95,8 @@ class PushPlan:
     approach_length_px: float  # path length from the start to d
     departure_length_px: float  # from d to the end: the approach's length unless cut short
     follows_ridge: bool  # part of the path follows the ridge instead of a straight line
+    # the part beyond d was planned this share of the approach's length (1: the same distance)
+    beyond_share: float = 1.0
 
     @property
     def length_px(self) -> float:
@@ -101,9 +104,9 @@ class PushPlan:
 
     @property
     def shortened(self) -> bool:
-        """The part beyond d stops short of the approach's length (a cable or the image
-        border is in the way)."""
-        return self.departure_length_px < self.approach_length_px - 1.0
+        """The part beyond d stops short of its planned length, ``beyond_share`` of the
+        approach's (a cable or the image border is in the way)."""
+        return self.departure_length_px < self.beyond_share * self.approach_length_px - 1.0
 
 
 @dataclass(frozen=True)
@@ -326,6 +329,7 @@ class _PushSearch:
         # Half a working pixel of margin: the clearance is read from the working grid.
         self.clear_px = d_safe + 0.5 / cdt.scale
         self.width_px = width_px
+        self.beyond_share = cfg.push_beyond_share
         a, b = cables[0].line, cables[1].line
         tb = b.direction if np.dot(a.direction, b.direction) >= 0 else -b.direction
         self.axis = (a.direction + tb) / np.linalg.norm(a.direction + tb)
@@ -395,7 +399,7 @@ class _PushSearch:
                 if routed:
                     yield from self._pushes(approach, side, routed=True)
                 length = float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
-                for target in self._targets(-side, length):
+                for target in self._targets(-side, self.beyond_share * length):
                     yield self.plan(approach, self._route(target, towards_d=False), routed=True)
 
     def _pushes(self, approach: np.ndarray, side: int, routed: bool) -> Iterator[PushPlan | None]:
@@ -406,9 +410,9 @@ class _PushSearch:
         yield first
         if (first is not None and not first.shortened) or not self._approach_ok(approach):
             return
-        length = float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
-        yield self.plan(approach, np.vstack([self.d, self.d - side * length * self.axis]), routed)
-        for target in self._targets(-side, length):
+        beyond = self.beyond_share * float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
+        yield self.plan(approach, np.vstack([self.d, self.d - side * beyond * self.axis]), routed)
+        for target in self._targets(-side, beyond):
             yield self.plan(approach, np.vstack([self.d, target]), routed)
 
     def _targets(self, side: int, length: float) -> list[np.ndarray]:
@@ -423,21 +427,22 @@ class _PushSearch:
         self, approach: np.ndarray, departure: np.ndarray | None, routed: bool
     ) -> PushPlan | None:
         """A push along ``approach`` (vertices from the start to d) and ``departure``
-        (vertices from d on; None: straight on along the push direction), as long beyond d as
-        before it at most; checked, and cut short beyond d where it must be. None when no
-        valid push remains."""
+        (vertices from d on; None: straight on along the push direction), beyond d at most
+        ``beyond_share`` of the approach's length; checked, and cut short beyond d where it
+        must be. None when no valid push remains."""
         leg = np.linalg.norm(np.diff(approach, axis=0), axis=1)
         if leg[-1] < 1e-6 or (departure is not None and len(departure) < 2):
             return None
         length = float(leg.sum())
+        beyond_px = self.beyond_share * length
         arrival = _direction(approach, _DIRECTION_WIDTHS * self.width_px)
         if arrival is None:
             return None
-        beyond = approach[-1:] + length * arrival if departure is None else departure[1:]
+        beyond = approach[-1:] + beyond_px * arrival if departure is None else departure[1:]
         path, index = _densify(np.vstack([approach, beyond]), _CHECK_STEP_WORK / self.cdt.scale)
         through = int(index[len(approach) - 1])
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-        path = path[arc <= arc[through] + length + 1e-6]
+        path = path[arc <= arc[through] + beyond_px + 1e-6]
         clearance = self.cdt.sample(path)
         end = valid_end(
             clearance,
@@ -450,7 +455,7 @@ class _PushSearch:
             return None
         path, clearance = path[: end + 1], clearance[: end + 1]
         departure_px = float(arc[end] - arc[through])
-        if departure_px < _MIN_DEPARTURE_SHARE * length:
+        if departure_px < _MIN_DEPARTURE_SHARE * beyond_px:
             return None
         low = clearance < self.clear_px
         u = _direction(path[through:][::-1], _DIRECTION_WIDTHS * self.width_px)
@@ -472,6 +477,7 @@ class _PushSearch:
             approach_length_px=length,
             departure_length_px=departure_px,
             follows_ridge=routed,
+            beyond_share=self.beyond_share,
         )
 
     def _approach_ok(self, approach: np.ndarray) -> bool:

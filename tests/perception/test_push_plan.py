@@ -205,6 +205,27 @@ def test_a_bent_wedge_is_followed_along_its_ridge(cfg, angle, bend):
     assert (clear[approach][far] >= 0.25 * sc.width).all()
 
 
+@pytest.mark.parametrize(("angle", "share"), [(10, 0.3), (14, 0.5), (20, 0.1)])
+def test_a_shorter_push_goes_that_share_of_its_approach_beyond_d(cfg, angle, share):
+    """``push_beyond_share`` below 1: the same start and approach, the part beyond d that share
+    of the approach's length, with the same guarantee."""
+    w, h, cw = 960, 540, 9.0
+    c = np.array([w / 2, h / 2])
+    a = np.radians(angle / 2)
+    p1, p2 = _line(c, a, 0.46 * w), _line(c, -a, 0.46 * w)
+    sc = _scene([p1, p2], w, h, cw, cfg, seed=angle)
+    full = plan_push(tuple(c), p1, p2, sc.cdt, sc.width, cfg.plans)
+    short_cfg = dataclasses.replace(cfg.plans, push_beyond_share=share)
+    short = plan_push(tuple(c), p1, p2, sc.cdt, sc.width, short_cfg)
+    assert isinstance(full, PushPlan) and isinstance(short, PushPlan), (full, short)
+    _assert_guarantees(short, sc, c, cfg)
+    np.testing.assert_allclose(short.start_xy, full.start_xy)
+    assert short.approach_length_px == pytest.approx(full.approach_length_px)
+    assert not short.shortened and short.beyond_share == share
+    assert short.departure_length_px == pytest.approx(share * short.approach_length_px, abs=1.0)
+    assert short.length_px < full.length_px
+
+
 def _two_cables(cfg, w=960, h=540, cw=9.0, angle=14.0):
     c = np.array([w / 2, h / 2])
     a = np.radians(angle / 2)
