@@ -240,6 +240,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         polarity=args.polarity or "light_on_dark",
         given_starts=args.true_starts,
         grey=args.grey,
+        noise_check_sigma=args.noise_check,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -476,6 +477,13 @@ def build_parser() -> argparse.ArgumentParser:
         "connectors found in the image",
     )
     p.add_argument("--grey", action="store_true", help="turn every image grey before tracing")
+    p.add_argument(
+        "--noise-check",
+        type=float,
+        metavar="SIGMA",
+        help="also trace every scene from a copy with SIGMA grey levels of Gaussian noise "
+        "added, and report that copy's percent correct and the mean change per scene",
+    )
     p.add_argument(
         "--threads",
         type=int,

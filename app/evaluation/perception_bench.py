@@ -9,9 +9,11 @@ points mark where traces go wrong (app/evaluation/divergence_score.py; of the fa
 those at a later switch of a trace already wrong), the places where traces go wrong by their
 crossing angle (app/evaluation/departure_angles.py), how many points got a motion plan, and
 time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
-to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the
-generator's smooth or wild cables (tight hairpins and teardrops). Optional ``samples_dir``
-adds a row for a folder of foreign scenes (image + JSON pairs).
+to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or
+wild cables (tight hairpins and teardrops). Optional ``samples_dir`` adds a row for a folder
+of foreign scenes (image + JSON pairs). With a noise check, every scene is traced a second
+time from a copy with a little Gaussian noise added (a change a person would not see), and
+the row gains that copy's percent correct and the mean change per scene between the two.
 """
 
 from __future__ import annotations
@@ -79,6 +81,9 @@ class RowStats:
     untraced_shares: list[float] = field(default_factory=list)
     untraced_warned: list[bool] = field(default_factory=list)
     warn_share: float = 0.05
+    # with a noise check: each scene's percent correct when traced again from a copy with a
+    # little Gaussian noise added (see :func:`noisy_copy`)
+    noisy_percents: list[float] = field(default_factory=list)
 
     def add(
         self, gt: SceneGroundTruth, result: PerceptionResult, truth_mask: np.ndarray | None = None
@@ -112,6 +117,23 @@ class RowStats:
             per = result.timing_s[stage] / max(1, len(gt.cables))
             self.stage_s_per_cable.setdefault(stage, []).append(per)
         return score.percent_correct
+
+
+def noisy_copy(image: np.ndarray, sigma: float, seed: int) -> np.ndarray:
+    """``image`` with Gaussian noise of ``sigma`` grey levels added (seeded), clipped to its
+    range: a change a person would not see, for the noise check."""
+    rng = np.random.default_rng(seed)
+    top = 65535.0 if image.dtype == np.uint16 else 255.0
+    noisy = image.astype(np.float32) + rng.normal(0.0, sigma, image.shape).astype(np.float32)
+    return np.clip(np.round(noisy), 0.0, top).astype(image.dtype)
+
+
+def _noise_columns(r: RowStats) -> str:
+    if not r.noisy_percents:
+        return "- | - |"
+    noisy = np.array(r.noisy_percents)
+    change = np.abs(noisy - np.array(r.percents[: len(noisy)]))
+    return f"{noisy.mean():.1f} | {change.mean():.1f} |"
 
 
 def mask_iou(mask: np.ndarray, truth_mask: np.ndarray) -> float:
@@ -188,9 +210,10 @@ def _format_table(rows: list[RowStats]) -> str:
         + ", ".join(BIN_NAMES)
         + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
-        "analysis / part 1 | seg s/image | mask IoU |"
+        "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copy | "
+        "mean change per scene, noisy copy |"
     )
-    lines = [head, "|" + "---|" * 22]
+    lines = [head, "|" + "---|" * 24]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -208,7 +231,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{t.get('tracing', 0):.3f} | {t.get('analysis', 0):.3f} | {t.get('total', 0):.3f} | "
             f"{100 * t.get('analysis', 0) / max(part_one, 1e-9):.0f}% | "
             f"{np.mean(r.segmentation_s) if r.segmentation_s else 0:.3f} | "
-            f"{f'{np.mean(r.mask_iou):.3f}' if r.mask_iou else '-'} |"
+            f"{f'{np.mean(r.mask_iou):.3f}' if r.mask_iou else '-'} | {_noise_columns(r)}"
         )
     return "\n".join(lines)
 
@@ -234,6 +257,7 @@ def run_perception_bench(
     polarity: str = "light_on_dark",
     given_starts: bool = False,
     grey: bool = False,
+    noise_check_sigma: float | None = None,
 ) -> str:
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
 
@@ -245,7 +269,13 @@ def run_perception_bench(
     and segmenter (default: the config's own). ``threads``: OpenCV's and onnxruntime's thread
     count (1 measures the time on one core; default: as configured). ``given_starts``: trace
     from both true ends of every cable (like ``trace --starts``) instead of the connectors
-    found in the image. ``grey``: the image is turned grey (three equal channels) first."""
+    found in the image. ``grey``: the image is turned grey (three equal channels) first.
+    ``noise_check_sigma``: every scene is traced a second time from :func:`noisy_copy` with
+    this many grey levels of noise (seeded by the scene), and each row gains that copy's
+    percent correct and the mean change per scene between the two (how much an invisible
+    change moves the answer)."""
+    if noise_check_sigma is not None and not noise_check_sigma > 0:
+        raise TraceError(f"the noise check's sigma must be above 0, got {noise_check_sigma}")
     if renderer not in ("synthetic", "sim"):
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
@@ -314,10 +344,20 @@ def run_perception_bench(
                 if given_starts
                 else None
             )
+            noisy = (
+                noisy_copy(image, noise_check_sigma, scene_seed)
+                if noise_check_sigma is not None
+                else None
+            )
             for n in names:
                 result = perceive(image, cfgs[n], starts=starts)
                 pct = tier_rows[n].add(gt, result, truth_mask)
                 logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
+                if noisy is not None:
+                    again = perceive(noisy, cfgs[n], starts=starts)
+                    tier_rows[n].noisy_percents.append(
+                        score_scene(gt, [c.path for c in again.cables]).percent_correct
+                    )
             done += 1
             show_progress(done, total, "bench")
         rows.extend(tier_rows.values())
@@ -328,7 +368,7 @@ def run_perception_bench(
             )
             for n in names
         }
-        for gt_path in sorted(Path(samples_dir).glob("*.json")):
+        for k, gt_path in enumerate(sorted(Path(samples_dir).glob("*.json"))):
             image = next(
                 (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),
                 None,
@@ -338,6 +378,11 @@ def run_perception_bench(
             rgb, gt = load_image(image), load_ground_truth(gt_path)
             for n in names:
                 sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
+                if noise_check_sigma is not None:
+                    again = perceive(noisy_copy(rgb, noise_check_sigma, k), cfgs[n])
+                    sample_rows[n].noisy_percents.append(
+                        score_scene(gt, [c.path for c in again.cables]).percent_correct
+                    )
         rows.extend(sample_rows.values())
     table = _format_table(rows)
     elapsed = time.perf_counter() - started

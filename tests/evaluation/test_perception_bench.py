@@ -54,3 +54,43 @@ def test_bench_on_a_simulated_cell_scene():
         run_perception_bench(tiers=[1], per_tier=1, seed=0, clutter="foreground")
     with pytest.raises(TraceError, match="renderer"):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, renderer="photo")
+
+
+def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
+    table = run_perception_bench(
+        tiers=[2],
+        per_tier=2,
+        seed=1,
+        width=640,
+        height=360,
+        out_dir=tmp_path,
+        noise_check_sigma=2.0,
+    )
+    header = table.splitlines()[0]
+    assert "percent correct, noisy copy" in header and "mean change per scene" in header
+    (row,) = json.loads((tmp_path / "bench_perception.json").read_text())["rows"]
+    assert len(row["noisy_percents"]) == 2
+    assert all(0.0 <= p <= 100.0 for p in row["noisy_percents"])
+    (line,) = [ln for ln in table.splitlines() if ln.startswith("| tier")]
+    noisy, change = (float(c) for c in line.strip("|").split("|")[-2:])
+    base = row["percents"]
+    assert noisy == pytest.approx(sum(row["noisy_percents"]) / 2, abs=0.05)
+    expected = sum(abs(a - b) for a, b in zip(row["noisy_percents"], base, strict=True)) / 2
+    assert change == pytest.approx(expected, abs=0.05)
+    with pytest.raises(TraceError, match="sigma"):
+        run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=0.0)
+
+
+def test_a_noisy_copy_is_seeded_small_and_keeps_the_image_type():
+    import numpy as np
+
+    from app.evaluation.perception_bench import noisy_copy
+
+    image = np.full((40, 60, 3), 250, np.uint8)
+    a, b = noisy_copy(image, 2.0, 7), noisy_copy(image, 2.0, 7)
+    assert a.dtype == np.uint8 and a.shape == image.shape
+    assert np.array_equal(a, b) and not np.array_equal(a, noisy_copy(image, 2.0, 8))
+    diff = a.astype(int) - image
+    assert diff.max() <= 5 and 1.0 < diff.std() < 3.0  # clipped at 255, about 2 grey levels
+    deep = noisy_copy(np.full((8, 8), 60000, np.uint16), 2.0, 1)
+    assert deep.dtype == np.uint16 and abs(int(deep.mean()) - 60000) < 3
