@@ -249,6 +249,10 @@ def cmd_bench_push(args: argparse.Namespace) -> int:
     tiers = parse_tiers(args.tiers)
     config = load_trace_config(args.config, args.robot_config, args.tree_config)
     out = Path(args.out) if args.out else REPO_ROOT / "runs" / "bench-push"
+    try:  # before the first scene, not after the last
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
     _, rows = run_push_bench(tiers, args.scenes, args.pushes, args.seed, config, out)
     sys.stdout.write(push_bench_markdown(rows))
     sys.stdout.write(

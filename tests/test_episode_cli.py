@@ -130,6 +130,7 @@ def _exit_status(argv) -> int:
         ["bench-push", "--tiers", "7"],
         ["bench-push", "--scenes", "0"],
         ["bench-push", "--pushes", "0"],
+        ["bench-push", "--tiers", "3", "--out", "/proc/no/such/folder"],
         ["tree", "--render", "/proc/no/such/tree.dot"],
     ],
 )
