@@ -253,7 +253,9 @@ def cmd_bench_push(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
-    _, rows = run_push_bench(tiers, args.scenes, args.pushes, args.seed, config, out)
+    _, rows = run_push_bench(
+        tiers, args.scenes, args.pushes, args.seed, config, out, pictures=args.pictures
+    )
     sys.stdout.write(push_bench_markdown(rows))
     sys.stdout.write(
         f"(seed {args.seed}: the closed-loop bench's scenes, no objects; each push from the "
@@ -337,5 +339,10 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--pushes", type=count_arg, default=3, help="pushes per scene (default 3)")
     p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--out", help="write push_bench.json here (default: runs/bench-push)")
+    p.add_argument(
+        "--pictures",
+        action="store_true",
+        help="also write each push's picture: the image around it before and after, side by side",
+    )
     _add_config_options(p)
     p.set_defaults(func=cmd_bench_push)

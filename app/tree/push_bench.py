@@ -26,7 +26,10 @@ the gated pybullet backend, and the scene is captured, traced and scored again. 
 
 Two configs (``--config``, ``--robot-config``) run on the same seed push the same points from
 the same states as long as the divergence settings agree, so their records compare push by
-push. The records go to ``push_bench.json``; the printed table has one row per tier.
+push. The records go to ``push_bench.json``; the printed table has one row per tier. With
+``pictures``, each planned push also leaves ``push_<seed>_<point>.png``: the camera image
+around the push before and after it, side by side, the push's path drawn on both
+(:func:`push_picture`).
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ LOCAL_WIDTHS = 10.0
 POINT_NEAR_WIDTHS = 4.0
 #: A push changed the percent correct when it moved it by more than this many points.
 CHANGE_POINTS = 1.0
+#: A push's picture shows this many measured cable widths around its path.
+PICTURE_MARGIN_WIDTHS = 12.0
+#: The push's path on its picture (RGB).
+_PATH_RGB = (0, 220, 255)
 
 
 class PushBenchError(TraceError):
@@ -133,6 +140,30 @@ def point_still_near(result: PerceptionResult, push_path_px: np.ndarray) -> bool
     points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
     reach = POINT_NEAR_WIDTHS * max(result.cable_width_px, 1.0)
     return bool(len(points)) and bool(np.any(_distance_to_path(points, push_path_px) <= reach))
+
+
+def push_picture(
+    before: np.ndarray, after: np.ndarray, path_px: np.ndarray, width_px: float
+) -> np.ndarray:
+    """Two RGB images of one size, cropped to ``PICTURE_MARGIN_WIDTHS`` widths around the
+    push's path (clipped to the image) and set side by side with a white bar between them,
+    the path drawn on both."""
+    import cv2
+
+    h, w = before.shape[:2]
+    margin = PICTURE_MARGIN_WIDTHS * max(width_px, 1.0)
+    x0, y0 = np.floor(np.asarray(path_px).min(axis=0) - margin).astype(int)
+    x1, y1 = np.ceil(np.asarray(path_px).max(axis=0) + margin).astype(int)
+    x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1 + 1), min(h, y1 + 1)
+    points = np.round(np.asarray(path_px) - [x0, y0]).astype(np.int32).reshape(-1, 1, 2)
+    thickness = max(1, round(width_px / 4))
+    crops = []
+    for image in (before, after):
+        crop = np.ascontiguousarray(image[y0:y1, x0:x1, :3])
+        cv2.polylines(crop, [points], False, _PATH_RGB, thickness, cv2.LINE_AA)
+        crops.append(crop)
+    bar = np.full((y1 - y0, 4, 3), 255, np.uint8)
+    return np.hstack([crops[0], bar, crops[1]])
 
 
 def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[str, Any]]:
@@ -275,9 +306,9 @@ def _push_once(
     before: tuple[SceneGroundTruth, float],
     config: TraceConfig,
     started: float,
-) -> PushRecord:
+) -> tuple[PushRecord, np.ndarray | None]:
     """Push ``plan`` in ``cell`` (at its start state) and measure it; ``before`` is the
-    start's truth and percent correct."""
+    start's truth and percent correct. Also the image after the push (None: not planned)."""
     from app.backends.sim_bench import displacement_by_distance
     from skills.divergence_push import DivergencePush
     from skills.sequence import execute_plan
@@ -305,13 +336,14 @@ def _push_once(
             tangential_after=None,
             moved_mm=None,
             wall_s=time.perf_counter() - started,
-        )
+        ), None
     points0 = cell.world.all_cable_points()
     outcome = execute_plan(cell.backend, skill)
     points1 = cell.world.all_cable_points()
     on_table = np.array([cell.projection.pixel_to_table(p) for p in path])
     moved = displacement_by_distance(points0, points1, on_table)
-    result1 = perceive(cell.backend.capture_image(), config.perception)
+    image1 = cell.backend.capture_image()
+    result1 = perceive(image1, config.perception)
     gt1 = cell.truth()
     percent1 = score_scene(gt1, [c.path for c in result1.cables]).percent_correct
     return PushRecord(
@@ -330,7 +362,15 @@ def _push_once(
         tangential_after=gt1.tangential_crossings,
         moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
         wall_s=time.perf_counter() - started,
-    )
+    ), image1
+
+
+def _write_picture(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise PushBenchError(f"{path}: cannot write the push's picture")
 
 
 def run_push_bench(
@@ -340,11 +380,15 @@ def run_push_bench(
     seed: int,
     config: TraceConfig,
     out_dir: Path | None = None,
+    pictures: bool = False,
 ) -> tuple[list[PushRecord], list[dict[str, Any]]]:
     """Run the bench (module docstring); the records and the per-tier summary, also written
-    to ``out_dir / "push_bench.json"`` when given."""
+    to ``out_dir / "push_bench.json"`` when given (and with ``pictures``, each planned push's
+    picture there)."""
     if pushes_per_scene < 1:
         raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
+    if pictures and out_dir is None:
+        raise PushBenchError("pictures need an output folder")
     specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
     records: list[PushRecord] = []
     show_progress(0, len(specs), "scenes")
@@ -352,7 +396,8 @@ def run_push_bench(
         tier, n_cables = tier_and_cables(spec.tier_key)
         cell = _Cell(tier, spec.seed, n_cables, config)
         try:
-            result0 = perceive(cell.backend.capture_image(), config.perception)
+            image0 = cell.backend.capture_image()
+            result0 = perceive(image0, config.perception)
             gt0 = cell.truth()
             percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
             chosen = [
@@ -363,7 +408,14 @@ def run_push_bench(
                 if i > 0:  # the first push finds the scene at its start; the others rebuild it
                     cell.close()
                     cell = _Cell(tier, spec.seed, n_cables, config)
-                record = _push_once(cell, spec.tier_key, k, plan, (gt0, percent0), config, started)
+                record, image1 = _push_once(
+                    cell, spec.tier_key, k, plan, (gt0, percent0), config, started
+                )
+                if pictures and image1 is not None and out_dir is not None:
+                    _write_picture(
+                        out_dir / f"push_{spec.seed}_{k}.png",
+                        push_picture(image0, image1, plan.path, result0.cable_width_px),
+                    )
                 log.info(
                     "tier %s seed %d point %d: %s -> %s%%",
                     spec.tier_key,

@@ -13,6 +13,7 @@ from app.tree.push_bench import (
     nearest_two_cables,
     point_still_near,
     push_bench_markdown,
+    push_picture,
     run_push_bench,
     side_by_side_widths,
     summarise,
@@ -126,9 +127,30 @@ def test_the_summary_counts_raised_and_lowered_and_leaves_out_unplanned_pushes()
     assert "0 / 0" in lines[1] and "–" in lines[1]  # a tier without pushes
 
 
+def test_a_push_picture_is_the_two_crops_side_by_side_with_the_path_on_both():
+    before = np.zeros((300, 500, 3), np.uint8)
+    after = np.full((300, 500, 3), 40, np.uint8)
+    path = np.array([[200.0, 150.0], [260.0, 150.0]])
+    picture = push_picture(before, after, path, width_px=5.0)
+    # 12 widths (60 px) around the path: x 140..320, y 90..210, each side; a 4 px bar between.
+    assert picture.shape == (121, 2 * 181 + 4, 3)
+    left, bar, right = picture[:, :181], picture[:, 181:185], picture[:, 185:]
+    assert (bar == 255).all()
+    cyan = np.array([0, 220, 255])
+    for side, background in ((left, 0), (right, 40)):
+        on_path = side[60, 60:121]  # the path's row, from its start to its end
+        assert (np.abs(on_path.astype(int) - cyan).sum(axis=1) < 60).mean() > 0.9
+        assert (side[5, :] == background).all()  # away from the path: the image itself
+    # Near the border the crop is cut to the image.
+    corner = push_picture(before, after, np.array([[2.0, 2.0], [30.0, 2.0]]), width_px=5.0)
+    assert corner.shape == (63, 2 * 91 + 4, 3)
+
+
 def test_the_bench_refuses_no_pushes():
     with pytest.raises(PushBenchError, match="pushes"):
         run_push_bench(["3"], 1, 0, 0, config=None)  # type: ignore[arg-type]
+    with pytest.raises(PushBenchError, match="output folder"):
+        run_push_bench(["3"], 1, 1, 0, config=None, pictures=True)  # type: ignore[arg-type]
 
 
 @pytest.mark.slow
@@ -137,8 +159,11 @@ def test_pushes_are_measured_from_the_same_start_and_the_same_seed_repeats_them(
 
     config = load_trace_config()
     # Tier 3, seed 5: the closed-loop bench's scene 503015, whose first two points plan.
-    records, rows = run_push_bench(["3"], 1, 2, 5, config, tmp_path)
+    records, rows = run_push_bench(["3"], 1, 2, 5, config, tmp_path, pictures=True)
     assert (tmp_path / "push_bench.json").is_file()
+    assert sorted(p.name for p in tmp_path.glob("push_*.png")) == [
+        f"push_503015_{r.point}.png" for r in records
+    ]
     assert len(records) == 2 and rows[0]["planned"] == 2
     for r in records:
         assert r.completed and r.percent_after is not None and 0.0 <= r.percent_after <= 100.0
