@@ -42,6 +42,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -148,8 +149,6 @@ def push_picture(
     """Two RGB images of one size, cropped to ``PICTURE_MARGIN_WIDTHS`` widths around the
     push's path (clipped to the image) and set side by side with a white bar between them,
     the path drawn on both."""
-    import cv2
-
     h, w = before.shape[:2]
     margin = PICTURE_MARGIN_WIDTHS * max(width_px, 1.0)
     x0, y0 = np.floor(np.asarray(path_px).min(axis=0) - margin).astype(int)
@@ -366,8 +365,6 @@ def _push_once(
 
 
 def _write_picture(path: Path, rgb: np.ndarray) -> None:
-    import cv2
-
     path.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
         raise PushBenchError(f"{path}: cannot write the push's picture")
