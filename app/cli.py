@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.cli_types import count_arg, seed_arg, share_arg
+from app.cli_types import count_arg, output_folder, seed_arg, share_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
@@ -38,15 +38,6 @@ def _parse_point(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected X,Y (e.g. 151,470), got {text!r}") from None
     return x, y
-
-
-def _out_dir(arg: str | None, default: Path) -> Path:
-    out = Path(arg) if arg else default
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
-    return out
 
 
 def cmd_trace(args: argparse.Namespace) -> int:
@@ -69,7 +60,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise InputImageError(f"start point {x:g},{y:g} lies outside the {w}x{h} image")
     result = perceive(rgb, cfg, starts=args.starts)
-    out = _out_dir(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
+    out = output_folder(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")
     ridges = None
     if args.ridges or args.debug is not None:
@@ -79,7 +70,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     overlay = draw_overlay(rgb, result, ridges if args.ridges else None)
     cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
     if args.debug is not None:
-        dbg = _out_dir(args.debug or None, out / "debug")
+        dbg = output_folder(args.debug or None, out / "debug")
         cv2.imwrite(str(dbg / "mask.png"), result.segmentation.mask * 255)
         if result.segmentation.probability is not None:
             prob = np.clip(result.segmentation.probability * 255.0 + 0.5, 0, 255)
@@ -168,7 +159,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
         image, gt = _sim_scene(args)
     else:
         image, gt = _synthetic_scene(args)
-    out = _out_dir(args.out, REPO_ROOT / "runs" / "scenes")
+    out = output_folder(args.out, REPO_ROOT / "runs" / "scenes")
     stem = f"{args.renderer}_tier{args.tier}_seed{args.seed}"
     image_path = out / f"{stem}.{args.format}"
     quality = [cv2.IMWRITE_JPEG_QUALITY, 92] if args.format == "jpg" else []

@@ -1,8 +1,11 @@
-"""argparse value types the command lines share."""
+"""argparse value types the command lines share, and their output folder."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from app.errors import TraceError
 
 
 def _whole_number(text: str, minimum: int, what: str) -> int:
@@ -34,3 +37,14 @@ def share_arg(text: str) -> float:
     if not 0.0 <= value <= 1.0:
         raise argparse.ArgumentTypeError(f"must be a number from 0 to 1, got {value}")
     return value
+
+
+def output_folder(arg: str | None, default: Path) -> Path:
+    """The folder ``--out`` names (``default`` without it), made now: one that cannot be made
+    is a TraceError before any work is done."""
+    out = Path(arg) if arg else default
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
+    return out

@@ -7,7 +7,7 @@ import logging
 import sys
 from pathlib import Path
 
-from app.cli_types import count_arg, seed_arg
+from app.cli_types import count_arg, output_folder, seed_arg
 from app.errors import TraceError
 
 logger = logging.getLogger("trace")
@@ -248,11 +248,7 @@ def cmd_bench_push(args: argparse.Namespace) -> int:
 
     tiers = parse_tiers(args.tiers)
     config = load_trace_config(args.config, args.robot_config, args.tree_config)
-    out = Path(args.out) if args.out else REPO_ROOT / "runs" / "bench-push"
-    try:  # before the first scene, not after the last
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise TraceError(f"{out}: cannot create the output folder ({exc.strerror})") from exc
+    out = output_folder(args.out, REPO_ROOT / "runs" / "bench-push")  # before the first scene
     _, rows = run_push_bench(
         tiers, args.scenes, args.pushes, args.seed, config, out, pictures=args.pictures
     )

@@ -118,6 +118,10 @@ class RowStats:
             self.stage_s_per_cable.setdefault(stage, []).append(per)
         return score.percent_correct
 
+    def add_noisy(self, gt: SceneGroundTruth, result: PerceptionResult) -> None:
+        """Keep the percent correct of the scene's noisy copy, traced as ``result``."""
+        self.noisy_percents.append(score_scene(gt, [c.path for c in result.cables]).percent_correct)
+
 
 def noisy_copy(image: np.ndarray, sigma: float, seed: int) -> np.ndarray:
     """``image`` with Gaussian noise of ``sigma`` grey levels added (seeded), clipped to its
@@ -132,7 +136,7 @@ def _noise_columns(r: RowStats) -> str:
     if not r.noisy_percents:
         return "- | - |"
     noisy = np.array(r.noisy_percents)
-    change = np.abs(noisy - np.array(r.percents[: len(noisy)]))
+    change = np.abs(noisy - np.array(r.percents))
     return f"{noisy.mean():.1f} | {change.mean():.1f} |"
 
 
@@ -354,10 +358,7 @@ def run_perception_bench(
                 pct = tier_rows[n].add(gt, result, truth_mask)
                 logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
                 if noisy is not None:
-                    again = perceive(noisy, cfgs[n], starts=starts)
-                    tier_rows[n].noisy_percents.append(
-                        score_scene(gt, [c.path for c in again.cables]).percent_correct
-                    )
+                    tier_rows[n].add_noisy(gt, perceive(noisy, cfgs[n], starts=starts))
             done += 1
             show_progress(done, total, "bench")
         rows.extend(tier_rows.values())
@@ -376,13 +377,11 @@ def run_perception_bench(
             if image is None:
                 continue
             rgb, gt = load_image(image), load_ground_truth(gt_path)
+            noisy = noisy_copy(rgb, noise_check_sigma, k) if noise_check_sigma is not None else None
             for n in names:
                 sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
-                if noise_check_sigma is not None:
-                    again = perceive(noisy_copy(rgb, noise_check_sigma, k), cfgs[n])
-                    sample_rows[n].noisy_percents.append(
-                        score_scene(gt, [c.path for c in again.cables]).percent_correct
-                    )
+                if noisy is not None:
+                    sample_rows[n].add_noisy(gt, perceive(noisy, cfgs[n]))
         rows.extend(sample_rows.values())
     table = _format_table(rows)
     elapsed = time.perf_counter() - started

@@ -398,8 +398,7 @@ class _PushSearch:
                 routed = approach is not straight
                 if routed:
                     yield from self._pushes(approach, side, routed=True)
-                length = float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
-                for target in self._targets(-side, self.beyond_share * length):
+                for target in self._targets(-side, self._beyond_px(approach)):
                     yield self.plan(approach, self._route(target, towards_d=False), routed=True)
 
     def _pushes(self, approach: np.ndarray, side: int, routed: bool) -> Iterator[PushPlan | None]:
@@ -410,10 +409,15 @@ class _PushSearch:
         yield first
         if (first is not None and not first.shortened) or not self._approach_ok(approach):
             return
-        beyond = self.beyond_share * float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
+        beyond = self._beyond_px(approach)
         yield self.plan(approach, np.vstack([self.d, self.d - side * beyond * self.axis]), routed)
         for target in self._targets(-side, beyond):
             yield self.plan(approach, np.vstack([self.d, target]), routed)
+
+    def _beyond_px(self, approach: np.ndarray) -> float:
+        """How far a push along ``approach`` (vertices from the start to d) is planned to go
+        on beyond d: ``beyond_share`` of the approach's length."""
+        return self.beyond_share * float(np.linalg.norm(np.diff(approach, axis=0), axis=1).sum())
 
     def _targets(self, side: int, length: float) -> list[np.ndarray]:
         """Ends for a ridge-following part beyond d on ``side``: ridge starts about ``length``
@@ -434,7 +438,7 @@ class _PushSearch:
         if leg[-1] < 1e-6 or (departure is not None and len(departure) < 2):
             return None
         length = float(leg.sum())
-        beyond_px = self.beyond_share * length
+        beyond_px = self._beyond_px(approach)
         arrival = _direction(approach, _DIRECTION_WIDTHS * self.width_px)
         if arrival is None:
             return None

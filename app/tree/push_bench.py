@@ -40,7 +40,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -54,6 +54,10 @@ from app.perception.push_plan import PushPlan
 from app.progress import show_progress
 from app.tree.episode_bench import tier_and_cables, trial_specs
 from app.tree.tree_config import TraceConfig
+
+if TYPE_CHECKING:
+    from app.sim.camera import Camera
+    from app.sim.cell_config import CellConfig
 
 log = logging.getLogger(__name__)
 
@@ -264,16 +268,21 @@ class _Cell:
     """One settled scene with the robot behind the gate, for one push (closed with
     :meth:`close`)."""
 
-    def __init__(self, tier: int, seed: int, n_cables: int | None, config: TraceConfig) -> None:
+    def __init__(
+        self,
+        tier: int,
+        seed: int,
+        n_cables: int | None,
+        config: TraceConfig,
+        cell: CellConfig,
+        camera: Camera,
+    ) -> None:
         from app.backends.camera_projection import CameraTableProjection
         from app.backends.factory import make_backend
         from app.robot.kinematics import YumiKinematics
-        from app.sim.camera import Camera, load_camera_config
-        from app.sim.cell_config import load_cell_config
         from app.sim.sim_scene import settled_scene_world
 
-        cell = load_cell_config()
-        self.camera = Camera(load_camera_config())
+        self.camera = camera
         self.world, _ = settled_scene_world(tier, seed, "none", cell, n_cables, robot=True)
         self.kin = YumiKinematics(config.robot)
         self.backend = make_backend(
@@ -315,8 +324,16 @@ def _push_once(
     gt0, percent0 = before
     path = np.asarray(plan.path, np.float64)
     pair = nearest_two_cables(gt0, plan.through_xy)
-    side0 = side_by_side_widths(gt0, pair, path) if pair else 0.0
-    common = dict(tier=tier_key, seed=cell.seed, point=k, xy=plan.through_xy)
+    common = dict(
+        tier=tier_key,
+        seed=cell.seed,
+        point=k,
+        xy=plan.through_xy,
+        percent_before=percent0,
+        side_by_side_before_widths=side_by_side_widths(gt0, pair, path) if pair else 0.0,
+        crossings_before=gt0.crossings,
+        tangential_before=gt0.tangential_crossings,
+    )
     skill = DivergencePush(cell.kin, config.robot).plan(plan, cell.projection)
     if not skill.ok:
         return PushRecord(
@@ -324,14 +341,10 @@ def _push_once(
             planned=False,
             completed=False,
             message=skill.outcome.message,
-            percent_before=percent0,
             percent_after=None,
-            side_by_side_before_widths=side0,
             side_by_side_after_widths=None,
             point_still_near=None,
-            crossings_before=gt0.crossings,
             crossings_after=None,
-            tangential_before=gt0.tangential_crossings,
             tangential_after=None,
             moved_mm=None,
             wall_s=time.perf_counter() - started,
@@ -350,14 +363,10 @@ def _push_once(
         planned=True,
         completed=outcome.ok,
         message=outcome.message,
-        percent_before=percent0,
         percent_after=percent1,
-        side_by_side_before_widths=side0,
         side_by_side_after_widths=side_by_side_widths(gt1, pair, path) if pair else 0.0,
         point_still_near=point_still_near(result1, path),
-        crossings_before=gt0.crossings,
         crossings_after=gt1.crossings,
-        tangential_before=gt0.tangential_crossings,
         tangential_after=gt1.tangential_crossings,
         moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
         wall_s=time.perf_counter() - started,
@@ -386,12 +395,16 @@ def run_push_bench(
         raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
     if pictures and out_dir is None:
         raise PushBenchError("pictures need an output folder")
+    from app.sim.camera import Camera, load_camera_config
+    from app.sim.cell_config import load_cell_config
+
     specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
+    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
     records: list[PushRecord] = []
     show_progress(0, len(specs), "scenes")
     for n, spec in enumerate(specs):
         tier, n_cables = tier_and_cables(spec.tier_key)
-        cell = _Cell(tier, spec.seed, n_cables, config)
+        cell = _Cell(tier, spec.seed, n_cables, config, cell_cfg, camera)
         try:
             image0 = cell.backend.capture_image()
             result0 = perceive(image0, config.perception)
@@ -404,7 +417,7 @@ def run_push_bench(
                 started = time.perf_counter()
                 if i > 0:  # the first push finds the scene at its start; the others rebuild it
                     cell.close()
-                    cell = _Cell(tier, spec.seed, n_cables, config)
+                    cell = _Cell(tier, spec.seed, n_cables, config, cell_cfg, camera)
                 record, image1 = _push_once(
                     cell, spec.tier_key, k, plan, (gt0, percent0), config, started
                 )
