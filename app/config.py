@@ -152,6 +152,12 @@ class TracerConfig:
         "where another cable comes near, weight of the learned junction guide's log-probability "
         "of each heading (0: the guide is off)",
     )
+    junction_guide_smoothing: float = bounded(
+        0.0,
+        0.9,
+        "share of the guide's answer at the step before (turned to this step's heading) mixed "
+        "into its answer here, where it was asked at both steps (0: each answer on its own)",
+    )
     junction_model_file: str = field(
         metadata={"doc": "the junction guide's ONNX file; relative paths start at the repo"}
     )

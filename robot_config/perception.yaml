@@ -99,6 +99,10 @@ tracer:
   # renders 1.0 gains 1.4-5.6 points a tier, but on scenes of other renderers (the simulated
   # cell, the four foreign samples) it loses (README, "The junction guide"). 0: off [0..20]
   junction_guide_weight: 0.0
+  # where the guide was asked at the step before too, this share of that answer (read at the
+  # same directions on the table) is mixed into its answer here: one stray answer then turns
+  # the trace less (README, "The junction guide"). 0: each answer on its own [0..0.9]
+  junction_guide_smoothing: 0.5
   # the guide's ONNX file (app/perception/junction_model.py); relative to the repo
   junction_model_file: app/perception/models/junction_guide.onnx
 

@@ -11,6 +11,8 @@ cable crossing straight through, not the continuation of ours). Then:
 * where it is about two widths (two cables side by side) the trace keeps to its lane;
 * where it is wider (a crossing, a loop) it does not recentre and bends more reluctantly, so
   that it goes straight through crossings;
+* where another cable comes near, the learned junction guide (when it is on) adds its
+  log-probability of each heading, its answer mixed with the one it gave a step before;
 * short gaps (a few cable widths) are bridged along the predicted heading, bends sharper than
   one step allows are found by a wider, shorter search, and a hairpin by a search all round
   that looks away from the stretch just traced.
@@ -54,6 +56,16 @@ def _wrap(a: float) -> float:
 class _StepChoice:
     heading: float
     coverage: float
+
+
+@dataclass(frozen=True)
+class _GuideAnswer:
+    """What the junction guide said at one step: the probability of each heading bin
+    (relative to the trace's heading there), and the step (the trace's point count)."""
+
+    heading: float
+    probabilities: np.ndarray
+    step: int
 
 
 class CableTracer:
@@ -111,6 +123,7 @@ class CableTracer:
         )
         self._history_points = int(math.ceil(HISTORY_WIDTHS * w / self._step)) + 2
         self.guided_steps = 0
+        self._guide_before: _GuideAnswer | None = None
         cable_length = float(self._mask.sum()) / w
         self._max_steps = int(cfg.max_length_factor * cable_length / self._step) + 50
 
@@ -196,9 +209,27 @@ class CableTracer:
         history = np.array(points[-self._history_points :], np.float64)
         crop = self._cropper.crop((x, y), heading, history)
         p = self._guide.probabilities(crop)
-        q = np.interp(np.degrees(self._deltas), HEADING_BINS_DEG, p)
+        step = len(points)
+        mixed = self._with_answer_before(p, heading, step)
+        self._guide_before = _GuideAnswer(heading, p, step)
+        q = np.interp(np.degrees(self._deltas), HEADING_BINS_DEG, mixed)
         self.guided_steps += 1
         return self._cfg.junction_guide_weight * np.log(q + 1e-3)
+
+    def _with_answer_before(self, p: np.ndarray, heading: float, step: int) -> np.ndarray:
+        """``p`` mixed with the guide's own answer at the step before, when it was asked
+        there too (``junction_guide_smoothing`` of that one): a single stray answer then turns
+        the trace less. That answer's bins are relative to the heading then, so it is read at
+        the same directions on the table."""
+        share = self._cfg.junction_guide_smoothing
+        before = self._guide_before
+        if share <= 0.0 or before is None or before.step != step - 1:
+            return p
+        shift = math.degrees(_wrap(heading - before.heading))
+        there = np.interp(
+            HEADING_BINS_DEG + shift, HEADING_BINS_DEG, before.probabilities, left=0.0, right=0.0
+        )
+        return (1.0 - share) * p + share * there
 
     def _dead_end_ahead(self, x: float, y: float, heading: float) -> bool:
         """No cable straight ahead (within 10 degrees), over the next two widths."""
@@ -329,6 +360,7 @@ class CableTracer:
     # -- the trace ------------------------------------------------------------------------
     def trace(self, connector: Connector) -> Trace:
         """Trace the cable that starts at ``connector``."""
+        self._guide_before = None
         cfg = self._cfg
         w = self._width
         start_xy = tuple(float(v) for v in self._seg.to_work(np.array(connector.xy)))

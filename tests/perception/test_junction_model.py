@@ -260,3 +260,65 @@ def test_the_guide_is_asked_only_once_the_trace_is_as_long_as_its_history():
     # The same cable b crossing a steeply 30 widths on: asked there.
     c = np.array([[60.0 + 30 * w - 100.0, 360.0], [60.0 + 30 * w + 100.0, 40.0]])
     assert _guide_calls_from_the_first_end([a, c]) > 0
+
+
+class _ScriptedGuide:
+    """A guide that gives the distributions it was handed, one per question, in order."""
+
+    def __init__(self, answers: list[np.ndarray]) -> None:
+        self.answers = list(answers)
+
+    def probabilities(self, crop: np.ndarray) -> np.ndarray:
+        return self.answers.pop(0)
+
+
+def _peaked(deg: float, spread: float = 12.0) -> np.ndarray:
+    p = np.exp(-0.5 * ((HEADING_BINS_DEG - deg) / spread) ** 2) + 1e-4
+    return p / p.sum()
+
+
+def test_the_guide_s_answer_is_mixed_with_its_answer_a_step_before_at_the_same_directions():
+    """With ``junction_guide_smoothing`` s, the guide's answer at a step is (1 - s) of its own
+    and s of the one it gave at the step before, read at the same directions on the table
+    (that one was relative to the heading then); a step after one where it was not asked, or
+    with s = 0, its answer stands alone."""
+    from dataclasses import replace
+
+    from app.perception.connectors import connectors_from_points
+    from app.perception.segmentation import segment_cables
+    from app.perception.tracer import CableTracer
+    from app.scenes.synthetic import SceneSpec, render_paths
+
+    a = np.array([[60.0, 200.0], [860.0, 200.0]])
+    spec = SceneSpec(width=900, height=400, table_level=40, cable_level=220, cable_width_px=9.0)
+    scene = render_paths([a], spec, seed=2)
+    cfg = load_perception_config(None)
+    seg = segment_cables(scene.image, cfg.segmentation)
+    starts = connectors_from_points([tuple(a[0])])
+    points = [tuple(seg.to_work(np.array([x, 200.0]))) for x in np.arange(60.0, 400.0, 6.0)]
+    first, second = _peaked(-20.0), _peaked(25.0)
+    turned = np.radians(10.0)  # the trace turned left by 10 degrees between the two steps
+
+    def priors(share: float, gap: int) -> tuple[np.ndarray, np.ndarray, CableTracer]:
+        tracer_cfg = replace(cfg.tracer, junction_guide_weight=1.0, junction_guide_smoothing=share)
+        tracer = _tracer(seg, starts, tracer_cfg, _ScriptedGuide([first, second]))
+        n = 40
+        x, y = points[n - 1]
+        one = tracer._guide_prior(x, y, 0.0, points[:n])
+        x, y = points[n - 1 + gap]
+        two = tracer._guide_prior(x, y, turned, points[: n + gap])
+        return one, two, tracer
+
+    def prior_of(p: np.ndarray, tracer: CableTracer) -> np.ndarray:
+        q = np.interp(np.degrees(tracer._deltas), HEADING_BINS_DEG, p)
+        return np.log(q + 1e-3)
+
+    one, two, tracer = priors(0.5, gap=1)
+    assert np.allclose(one, prior_of(first, tracer))
+    # The first answer's -20 degrees (from the heading then) is this step's -30.
+    first_here = np.interp(HEADING_BINS_DEG + 10.0, HEADING_BINS_DEG, first, left=0, right=0)
+    assert np.allclose(two, prior_of(0.5 * second + 0.5 * first_here, tracer))
+    _, two_apart, tracer = priors(0.5, gap=2)
+    assert np.allclose(two_apart, prior_of(second, tracer))
+    _, two_alone, tracer = priors(0.0, gap=1)
+    assert np.allclose(two_alone, prior_of(second, tracer))
