@@ -95,10 +95,11 @@ tracer:
   # times a trace may pass one place at one heading [1..20]
   max_revisits: 2
   # where another cable comes near, the learned junction guide's log-probability of each
-  # heading is added to its score with this weight. Off by default: on the project's own
-  # renders 1.0 gains 1.4-5.6 points a tier, but on scenes of other renderers (the simulated
-  # cell, the four foreign samples) it loses (README, "The junction guide"). 0: off [0..20]
-  junction_guide_weight: 0.0
+  # heading is added to its score with this weight. With the smoothing below it gains on
+  # every look measured: our renders (plain, flat, cluttered, dark on light), the simulated
+  # cell's and the four foreign samples, for about twice the time per cable (README, "The
+  # junction guide"). 0: off, the tracer alone [0..20]
+  junction_guide_weight: 1.0
   # where the guide was asked at the step before too, this share of that answer (read at the
   # same directions on the table) is mixed into its answer here: one stray answer then turns
   # the trace less (README, "The junction guide"). 0: each answer on its own [0..0.9]

@@ -125,10 +125,9 @@ def test_the_committed_model_gives_a_probability_per_heading_bin():
     assert abs(HEADING_BINS_DEG[int(np.argmax(p))]) <= 7.5
 
 
-def test_the_config_names_the_committed_model_and_leaves_the_guide_off():
+def test_the_config_names_the_committed_model_and_turns_the_guide_on():
     cfg = load_perception_config(None).tracer
-    # Off by default: it has not yet been shown to help on other renderers' scenes.
-    assert cfg.junction_guide_weight == 0.0
+    assert cfg.junction_guide_weight == 1.0 and cfg.junction_guide_smoothing == 0.5
     assert DEFAULT_MODEL_FILE.name in cfg.junction_model_file
     assert isinstance(load_junction_model(cfg), JunctionModel)
 
