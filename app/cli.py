@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from app.cli_types import count_arg, output_folder, seed_arg, share_arg
+from app.cli_types import count_arg, count_or_none_arg, output_folder, seed_arg, share_arg
 from app.config import SEGMENTERS
 from app.episode_cli import add_episode_commands
 from app.errors import InputImageError, TraceError
@@ -232,6 +232,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         given_starts=args.true_starts,
         grey=args.grey,
         noise_check_sigma=args.noise_check,
+        noise_copies=args.noise_copies,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -439,7 +440,12 @@ def build_parser() -> argparse.ArgumentParser:
         "bench-perception", help="percent correct and time per cable over generated scenes"
     )
     p.add_argument("--tiers", type=_tiers, default=[1, 2, 3, 4])
-    p.add_argument("--per-tier", type=count_arg, default=10)
+    p.add_argument(
+        "--per-tier",
+        type=count_or_none_arg,
+        default=10,
+        help="generated scenes per tier (0: none, only the --samples folder)",
+    )
     p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--width", type=int, default=1920)
     p.add_argument("--height", type=int, default=1080)
@@ -472,8 +478,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--noise-check",
         type=float,
         metavar="SIGMA",
-        help="also trace every scene from a copy with SIGMA grey levels of Gaussian noise "
-        "added, and report that copy's percent correct and the mean change per scene",
+        help="also trace every scene from copies with SIGMA grey levels of Gaussian noise "
+        "added, and report the copies' percent correct and their mean change per scene",
+    )
+    p.add_argument(
+        "--noise-copies",
+        type=int,
+        default=1,
+        metavar="N",
+        help="with --noise-check: this many noisy copies of every scene (default 1)",
     )
     p.add_argument(
         "--threads",

@@ -23,6 +23,11 @@ def seed_arg(text: str) -> int:
     return _whole_number(text, 0, "a seed is")
 
 
+def count_or_none_arg(text: str) -> int:
+    """A count that may be 0 (none of these things)."""
+    return _whole_number(text, 0, "must be")
+
+
 def count_arg(text: str) -> int:
     """A count of things (scenes, trials, workers): a whole number from 1."""
     return _whole_number(text, 1, "must be")

@@ -11,9 +11,11 @@ crossing angle (app/evaluation/departure_angles.py), how many points got a motio
 time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
 to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or
 wild cables (tight hairpins and teardrops). Optional ``samples_dir`` adds a row for a folder
-of foreign scenes (image + JSON pairs). With a noise check, every scene is traced a second
-time from a copy with a little Gaussian noise added (a change a person would not see), and
-the row gains that copy's percent correct and the mean change per scene between the two.
+of foreign scenes (image + JSON pairs). With a noise check, every scene is traced again from
+one or more copies with a little Gaussian noise added (a change a person would not see), and
+the row gains the copies' mean percent correct and the mean change from the scene's own
+result: what an invisible change does to the answer, and, over several copies, the answer
+to expect from a scene rather than from one draw of its pixels.
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ from app.scenes.synthetic import cable_mask
 
 logger = logging.getLogger(__name__)
 
+#: The seeds of a scene's noisy copies are this far apart (above any scene seed's spread).
+_COPY_SEED_STRIDE = 1_000_003
 STAGES = ("segmentation", "connectors", "tracing", "analysis", "total")
 # Part 1 of perception (issue 2): what the analysis (pairing, divergence points, plans) adds to.
 PART_ONE = ("segmentation", "connectors", "tracing")
@@ -81,9 +85,11 @@ class RowStats:
     untraced_shares: list[float] = field(default_factory=list)
     untraced_warned: list[bool] = field(default_factory=list)
     warn_share: float = 0.05
-    # with a noise check: each scene's percent correct when traced again from a copy with a
-    # little Gaussian noise added (see :func:`noisy_copy`)
+    # with a noise check: each scene's percent correct when traced again from copies with a
+    # little Gaussian noise added (see :func:`noisy_copies`), ``noise_copies`` a scene, in
+    # scene order
     noisy_percents: list[float] = field(default_factory=list)
+    noise_copies: int = 1
 
     def add(
         self, gt: SceneGroundTruth, result: PerceptionResult, truth_mask: np.ndarray | None = None
@@ -123,6 +129,12 @@ class RowStats:
         self.noisy_percents.append(score_scene(gt, [c.path for c in result.cables]).percent_correct)
 
 
+def noisy_copies(image: np.ndarray, sigma: float, seed: int, copies: int) -> list[np.ndarray]:
+    """``copies`` noisy copies of ``image`` (:func:`noisy_copy`); the first is seeded by
+    ``seed`` itself, so that one copy is the same whatever ``copies`` is."""
+    return [noisy_copy(image, sigma, seed + _COPY_SEED_STRIDE * j) for j in range(copies)]
+
+
 def noisy_copy(image: np.ndarray, sigma: float, seed: int) -> np.ndarray:
     """``image`` with Gaussian noise of ``sigma`` grey levels added (seeded), clipped to its
     range: a change a person would not see, for the noise check."""
@@ -135,8 +147,8 @@ def noisy_copy(image: np.ndarray, sigma: float, seed: int) -> np.ndarray:
 def _noise_columns(r: RowStats) -> str:
     if not r.noisy_percents:
         return "- | - |"
-    noisy = np.array(r.noisy_percents)
-    change = np.abs(noisy - np.array(r.percents))
+    noisy = np.array(r.noisy_percents).reshape(len(r.percents), r.noise_copies)
+    change = np.abs(noisy - np.array(r.percents)[:, None])
     return f"{noisy.mean():.1f} | {change.mean():.1f} |"
 
 
@@ -214,8 +226,8 @@ def _format_table(rows: list[RowStats]) -> str:
         + ", ".join(BIN_NAMES)
         + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
-        "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copy | "
-        "mean change per scene, noisy copy |"
+        "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copies | "
+        "mean change per scene, noisy copies |"
     )
     lines = [head, "|" + "---|" * 24]
     for r in rows:
@@ -262,6 +274,7 @@ def run_perception_bench(
     given_starts: bool = False,
     grey: bool = False,
     noise_check_sigma: float | None = None,
+    noise_copies: int = 1,
 ) -> str:
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
 
@@ -274,12 +287,18 @@ def run_perception_bench(
     count (1 measures the time on one core; default: as configured). ``given_starts``: trace
     from both true ends of every cable (like ``trace --starts``) instead of the connectors
     found in the image. ``grey``: the image is turned grey (three equal channels) first.
-    ``noise_check_sigma``: every scene is traced a second time from :func:`noisy_copy` with
-    this many grey levels of noise (seeded by the scene), and each row gains that copy's
-    percent correct and the mean change per scene between the two (how much an invisible
-    change moves the answer)."""
+    ``noise_check_sigma``: every scene is traced again from ``noise_copies`` copies
+    (:func:`noisy_copies`) with this many grey levels of noise (seeded by the scene), and each
+    row gains the copies' mean percent correct and their mean change from the scene's own
+    result (how much an invisible change moves the answer)."""
     if noise_check_sigma is not None and not noise_check_sigma > 0:
         raise TraceError(f"the noise check's sigma must be above 0, got {noise_check_sigma}")
+    if per_tier < 0 or (per_tier == 0 and not samples_dir):
+        raise TraceError(f"nothing to benchmark: {per_tier} scenes a tier and no samples folder")
+    if noise_copies < 1:
+        raise TraceError(f"the noise check needs at least one copy, got {noise_copies}")
+    if noise_copies > 1 and noise_check_sigma is None:
+        raise TraceError("noisy copies need a noise check (its sigma)")
     if renderer not in ("synthetic", "sim"):
         raise TraceError(f"renderer must be synthetic or sim, got {renderer!r}")
     if renderer == "synthetic" and clutter != "none":
@@ -307,6 +326,8 @@ def run_perception_bench(
         base = base.with_segmentation(learned_threads=threads)
     cfgs = {n: base.with_segmentation(segmenter=n) for n in names}
     rows: list[RowStats] = []
+    if per_tier == 0:
+        tiers = []  # the samples folder alone
     total = len(tiers) * per_tier
     done = 0
     started = time.perf_counter()
@@ -321,7 +342,12 @@ def run_perception_bench(
         label += ", grey" if grey else ""
         label += ", true starts" if given_starts else ""
         tier_rows = {
-            n: RowStats(name=f"{label}, {n})", warn_share=base.untraced.warn_share) for n in names
+            n: RowStats(
+                name=f"{label}, {n})",
+                warn_share=base.untraced.warn_share,
+                noise_copies=noise_copies,
+            )
+            for n in names
         }
         for k in range(per_tier):
             scene_seed = seed * 100_003 + tier * 1_000 + k
@@ -349,23 +375,25 @@ def run_perception_bench(
                 else None
             )
             noisy = (
-                noisy_copy(image, noise_check_sigma, scene_seed)
+                noisy_copies(image, noise_check_sigma, scene_seed, noise_copies)
                 if noise_check_sigma is not None
-                else None
+                else []
             )
             for n in names:
                 result = perceive(image, cfgs[n], starts=starts)
                 pct = tier_rows[n].add(gt, result, truth_mask)
                 logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
-                if noisy is not None:
-                    tier_rows[n].add_noisy(gt, perceive(noisy, cfgs[n], starts=starts))
+                for copy in noisy:
+                    tier_rows[n].add_noisy(gt, perceive(copy, cfgs[n], starts=starts))
             done += 1
             show_progress(done, total, "bench")
         rows.extend(tier_rows.values())
     if samples_dir:
         sample_rows = {
             n: RowStats(
-                name=f"samples: {Path(samples_dir).name}, {n}", warn_share=base.untraced.warn_share
+                name=f"samples: {Path(samples_dir).name}, {n}",
+                warn_share=base.untraced.warn_share,
+                noise_copies=noise_copies,
             )
             for n in names
         }
@@ -377,11 +405,15 @@ def run_perception_bench(
             if image is None:
                 continue
             rgb, gt = load_image(image), load_ground_truth(gt_path)
-            noisy = noisy_copy(rgb, noise_check_sigma, k) if noise_check_sigma is not None else None
+            noisy = (
+                noisy_copies(rgb, noise_check_sigma, k, noise_copies)
+                if noise_check_sigma is not None
+                else []
+            )
             for n in names:
                 sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
-                if noisy is not None:
-                    sample_rows[n].add_noisy(gt, perceive(noisy, cfgs[n]))
+                for copy in noisy:
+                    sample_rows[n].add_noisy(gt, perceive(copy, cfgs[n]))
         rows.extend(sample_rows.values())
     table = _format_table(rows)
     elapsed = time.perf_counter() - started

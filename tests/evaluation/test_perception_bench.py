@@ -44,6 +44,19 @@ def test_bench_wild_style_and_a_missing_samples_folder(tmp_path):
         )
 
 
+def test_no_generated_scenes_benches_the_samples_folder_alone(tmp_path):
+    """``per_tier`` 0 scores only a folder of scenes with their ground truth (a user's own)."""
+    from pathlib import Path
+
+    samples = Path(__file__).resolve().parents[2] / "samples"
+    table = run_perception_bench(tiers=[1, 2], per_tier=0, seed=0, samples_dir=str(samples))
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    assert [r.split("|")[1].strip().split(":")[0] for r in rows[1:]] == ["samples"]
+    assert rows[1].split("|")[2].strip() == "1"  # the one scene of the folder
+    with pytest.raises(TraceError, match="nothing to benchmark"):
+        run_perception_bench(tiers=[1], per_tier=0, seed=0)
+
+
 def test_bench_on_a_simulated_cell_scene():
     table = run_perception_bench(tiers=[1], per_tier=1, seed=5, renderer="sim")
     (row,) = [line for line in table.splitlines() if line.startswith("| tier")]
@@ -67,7 +80,7 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
         noise_check_sigma=2.0,
     )
     header = table.splitlines()[0]
-    assert "percent correct, noisy copy" in header and "mean change per scene" in header
+    assert "percent correct, noisy copies" in header and "mean change per scene" in header
     (row,) = json.loads((tmp_path / "bench_perception.json").read_text())["rows"]
     assert len(row["noisy_percents"]) == 2
     assert all(0.0 <= p <= 100.0 for p in row["noisy_percents"])
@@ -79,6 +92,30 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
     assert change == pytest.approx(expected, abs=0.05)
     with pytest.raises(TraceError, match="sigma"):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=0.0)
+    # Several copies a scene: the first is the single copy above, the row their mean.
+    table = run_perception_bench(
+        tiers=[2],
+        per_tier=2,
+        seed=1,
+        width=640,
+        height=360,
+        out_dir=tmp_path,
+        noise_check_sigma=2.0,
+        noise_copies=3,
+    )
+    (row3,) = json.loads((tmp_path / "bench_perception.json").read_text())["rows"]
+    assert row3["percents"] == base and row3["noise_copies"] == 3
+    copies = row3["noisy_percents"]
+    assert len(copies) == 6 and [copies[0], copies[3]] == row["noisy_percents"]
+    (line,) = [ln for ln in table.splitlines() if ln.startswith("| tier")]
+    noisy, change = (float(c) for c in line.strip("|").split("|")[-2:])
+    assert noisy == pytest.approx(sum(copies) / 6, abs=0.05)
+    expected = sum(abs(p - base[i // 3]) for i, p in enumerate(copies)) / 6
+    assert change == pytest.approx(expected, abs=0.05)
+    with pytest.raises(TraceError, match="copy"):
+        run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=2.0, noise_copies=0)
+    with pytest.raises(TraceError, match="sigma"):
+        run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_copies=2)
 
 
 def test_a_noisy_copy_is_seeded_small_and_keeps_the_image_type():
