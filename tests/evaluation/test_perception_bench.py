@@ -69,7 +69,9 @@ def test_bench_on_a_simulated_cell_scene():
         run_perception_bench(tiers=[1], per_tier=1, seed=0, renderer="photo")
 
 
-def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
+def _noise_checked(tmp_path, copies: int) -> tuple[str, dict, float, float]:
+    """A small noise-checked bench: its table's header, its one row (JSON), and the row's
+    noisy percent correct and mean change per scene as printed."""
     table = run_perception_bench(
         tiers=[2],
         per_tier=2,
@@ -78,14 +80,19 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
         height=360,
         out_dir=tmp_path,
         noise_check_sigma=2.0,
+        noise_copies=copies,
     )
-    header = table.splitlines()[0]
-    assert "percent correct, noisy copies" in header and "mean change per scene" in header
     (row,) = json.loads((tmp_path / "bench_perception.json").read_text())["rows"]
-    assert len(row["noisy_percents"]) == 2
-    assert all(0.0 <= p <= 100.0 for p in row["noisy_percents"])
     (line,) = [ln for ln in table.splitlines() if ln.startswith("| tier")]
     noisy, change = (float(c) for c in line.strip("|").split("|")[-2:])
+    return table.splitlines()[0], row, noisy, change
+
+
+def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
+    header, row, noisy, change = _noise_checked(tmp_path, copies=1)
+    assert "percent correct, noisy copies" in header and "mean change per scene" in header
+    assert len(row["noisy_percents"]) == 2
+    assert all(0.0 <= p <= 100.0 for p in row["noisy_percents"])
     base = row["percents"]
     assert noisy == pytest.approx(sum(row["noisy_percents"]) / 2, abs=0.05)
     expected = sum(abs(a - b) for a, b in zip(row["noisy_percents"], base, strict=True)) / 2
@@ -93,22 +100,10 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
     with pytest.raises(TraceError, match="sigma"):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=0.0)
     # Several copies a scene: the first is the single copy above, the row their mean.
-    table = run_perception_bench(
-        tiers=[2],
-        per_tier=2,
-        seed=1,
-        width=640,
-        height=360,
-        out_dir=tmp_path,
-        noise_check_sigma=2.0,
-        noise_copies=3,
-    )
-    (row3,) = json.loads((tmp_path / "bench_perception.json").read_text())["rows"]
+    _, row3, noisy, change = _noise_checked(tmp_path, copies=3)
     assert row3["percents"] == base and row3["noise_copies"] == 3
     copies = row3["noisy_percents"]
     assert len(copies) == 6 and [copies[0], copies[3]] == row["noisy_percents"]
-    (line,) = [ln for ln in table.splitlines() if ln.startswith("| tier")]
-    noisy, change = (float(c) for c in line.strip("|").split("|")[-2:])
     assert noisy == pytest.approx(sum(copies) / 6, abs=0.05)
     expected = sum(abs(p - base[i // 3]) for i, p in enumerate(copies)) / 6
     assert change == pytest.approx(expected, abs=0.05)
