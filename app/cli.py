@@ -483,7 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--noise-copies",
-        type=int,
+        type=count_arg,
         default=1,
         metavar="N",
         help="with --noise-check: this many noisy copies of every scene (default 1)",

@@ -328,6 +328,13 @@ def run_perception_bench(
     rows: list[RowStats] = []
     if per_tier == 0:
         tiers = []  # the samples folder alone
+
+    def copies_of(image: np.ndarray, seed: int) -> list[np.ndarray]:
+        """The noise check's copies of one scene (none without a noise check)."""
+        if noise_check_sigma is None:
+            return []
+        return noisy_copies(image, noise_check_sigma, seed, noise_copies)
+
     total = len(tiers) * per_tier
     done = 0
     started = time.perf_counter()
@@ -374,11 +381,7 @@ def run_perception_bench(
                 if given_starts
                 else None
             )
-            noisy = (
-                noisy_copies(image, noise_check_sigma, scene_seed, noise_copies)
-                if noise_check_sigma is not None
-                else []
-            )
+            noisy = copies_of(image, scene_seed)
             for n in names:
                 result = perceive(image, cfgs[n], starts=starts)
                 pct = tier_rows[n].add(gt, result, truth_mask)
@@ -405,11 +408,7 @@ def run_perception_bench(
             if image is None:
                 continue
             rgb, gt = load_image(image), load_ground_truth(gt_path)
-            noisy = (
-                noisy_copies(rgb, noise_check_sigma, k, noise_copies)
-                if noise_check_sigma is not None
-                else []
-            )
+            noisy = copies_of(rgb, k)
             for n in names:
                 sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
                 for copy in noisy:
