@@ -261,6 +261,29 @@ def cmd_bench_push(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_dilation(args: argparse.Namespace) -> int:
+    """Single Cluster Dilations from the same start; dilation_bench.json and a table per
+    tier."""
+    from app.tree.dilation_bench import REACH_WIDTHS, dilation_bench_markdown, run_dilation_bench
+    from app.tree.episode_bench import parse_tiers
+    from app.tree.tree_config import load_trace_config
+
+    tiers = parse_tiers(args.tiers)
+    config = load_trace_config(args.config, args.robot_config, args.tree_config)
+    out = output_folder(args.out, REPO_ROOT / "runs" / "bench-dilation")  # before the first scene
+    _, rows = run_dilation_bench(
+        tiers, args.scenes, args.dilations, args.seed, config, out, pictures=args.pictures
+    )
+    sys.stdout.write(dilation_bench_markdown(rows))
+    sys.stdout.write(
+        f"(seed {args.seed}: the closed-loop bench's scenes, no objects; each dilation from "
+        f"the scene's first state; at p*, within {REACH_WIDTHS:g} cable widths; change in "
+        f"percent correct: mean ± standard deviation)\n"
+    )
+    sys.stdout.write(f"wrote {out / 'dilation_bench.json'}\n")
+    return 0
+
+
 def _add_baseline_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--baseline",
@@ -342,3 +365,21 @@ def add_episode_commands(sub) -> None:
     )
     _add_config_options(p)
     p.set_defaults(func=cmd_bench_push)
+
+    p = sub.add_parser(
+        "bench-dilation",
+        help="single Cluster Dilations from the same start, one by one: the clearance, free "
+        "room and cables around p* before and after, the change in percent correct",
+    )
+    p.add_argument("--tiers", default="3,4", help="e.g. 3,4 or stress6")
+    p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
+    p.add_argument("--dilations", type=count_arg, default=2, help="dilations per scene (default 2)")
+    p.add_argument("--seed", type=seed_arg, default=0)
+    p.add_argument("--out", help="write dilation_bench.json here (default: runs/bench-dilation)")
+    p.add_argument(
+        "--pictures",
+        action="store_true",
+        help="also write each dilation's picture: the image around p* before and after",
+    )
+    _add_config_options(p)
+    p.set_defaults(func=cmd_bench_dilation)

@@ -131,6 +131,10 @@ def _exit_status(argv) -> int:
         ["bench-push", "--scenes", "0"],
         ["bench-push", "--pushes", "0"],
         ["bench-push", "--tiers", "3", "--out", "/proc/no/such/folder"],
+        ["bench-dilation", "--tiers", "7"],
+        ["bench-dilation", "--scenes", "0"],
+        ["bench-dilation", "--dilations", "0"],
+        ["bench-dilation", "--tiers", "4", "--out", "/proc/no/such/folder"],
         ["tree", "--render", "/proc/no/such/tree.dot"],
     ],
 )
@@ -168,7 +172,16 @@ def test_a_bench_whose_every_trial_failed_exits_non_zero(tmp_path, capsys, monke
 
 @pytest.mark.parametrize(
     "command",
-    ["episode", "bench", "bench-push", "scene", "bench-perception", "bench-scenes", "bench-sim"],
+    [
+        "episode",
+        "bench",
+        "bench-push",
+        "bench-dilation",
+        "scene",
+        "bench-perception",
+        "bench-scenes",
+        "bench-sim",
+    ],
 )
 @pytest.mark.parametrize("seed", ["-1", "two"])
 def test_a_bad_seed_is_one_line_naming_the_option(command, seed, capsys):

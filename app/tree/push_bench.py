@@ -29,7 +29,7 @@ the same states as long as the divergence settings agree, so their records compa
 push. The records go to ``push_bench.json``; the printed table has one row per tier. With
 ``pictures``, each planned push also leaves ``push_<seed>_<point>.png``: the camera image
 around the push before and after it, side by side, the push's path drawn on both
-(:func:`push_picture`).
+(:func:`app.tree.bench_cell.before_after_picture`).
 """
 
 from __future__ import annotations
@@ -40,9 +40,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -52,12 +51,9 @@ from app.evaluation.metric import resample_polyline, score_scene
 from app.perception.pipeline import PerceptionResult, perceive
 from app.perception.push_plan import PushPlan
 from app.progress import show_progress
+from app.tree.bench_cell import BenchCell, before_after_picture, fmt, write_picture
 from app.tree.episode_bench import tier_and_cables, trial_specs
 from app.tree.tree_config import TraceConfig
-
-if TYPE_CHECKING:
-    from app.sim.camera import Camera
-    from app.sim.cell_config import CellConfig
 
 log = logging.getLogger(__name__)
 
@@ -69,10 +65,6 @@ LOCAL_WIDTHS = 10.0
 POINT_NEAR_WIDTHS = 4.0
 #: A push changed the percent correct when it moved it by more than this many points.
 CHANGE_POINTS = 1.0
-#: A push's picture shows this many measured cable widths around its path.
-PICTURE_MARGIN_WIDTHS = 12.0
-#: The push's path on its picture (RGB).
-_PATH_RGB = (0, 220, 255)
 
 
 class PushBenchError(TraceError):
@@ -147,28 +139,6 @@ def point_still_near(result: PerceptionResult, push_path_px: np.ndarray) -> bool
     return bool(len(points)) and bool(np.any(_distance_to_path(points, push_path_px) <= reach))
 
 
-def push_picture(
-    before: np.ndarray, after: np.ndarray, path_px: np.ndarray, width_px: float
-) -> np.ndarray:
-    """Two RGB images of one size, cropped to ``PICTURE_MARGIN_WIDTHS`` widths around the
-    push's path (clipped to the image) and set side by side with a white bar between them,
-    the path drawn on both."""
-    h, w = before.shape[:2]
-    margin = PICTURE_MARGIN_WIDTHS * max(width_px, 1.0)
-    x0, y0 = np.floor(np.asarray(path_px).min(axis=0) - margin).astype(int)
-    x1, y1 = np.ceil(np.asarray(path_px).max(axis=0) + margin).astype(int)
-    x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1 + 1), min(h, y1 + 1)
-    points = np.round(np.asarray(path_px) - [x0, y0]).astype(np.int32).reshape(-1, 1, 2)
-    thickness = max(1, round(width_px / 4))
-    crops = []
-    for image in (before, after):
-        crop = np.ascontiguousarray(image[y0:y1, x0:x1, :3])
-        cv2.polylines(crop, [points], False, _PATH_RGB, thickness, cv2.LINE_AA)
-        crops.append(crop)
-    bar = np.full((y1 - y0, 4, 3), 255, np.uint8)
-    return np.hstack([crops[0], bar, crops[1]])
-
-
 def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[str, Any]]:
     """One row per tier: pushes tried, planned and completed; the change in percent correct
     (mean, standard deviation, and how many pushes raised or lowered it by more than
@@ -220,10 +190,6 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
     return rows
 
 
-def _f(value: float | None, digits: int = 1) -> str:
-    return "–" if value is None else f"{value:.{digits}f}"
-
-
 def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """The summary rows as a Markdown table."""
     cols = [
@@ -243,7 +209,7 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     for r in rows:
         moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
         near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
-        change = _f(r["change_mean"]) + (
+        change = fmt(r["change_mean"]) + (
             "" if r["change_std"] is None else f" ± {r['change_std']:.1f}"
         )
         cells = [
@@ -253,61 +219,19 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
             str(r["completed"]),
             change,
             f"{r['raised']} / {r['lowered']}",
-            f"{_f(r['side_by_side_before'])} → {_f(r['side_by_side_after'])}",
+            f"{fmt(r['side_by_side_before'])} → {fmt(r['side_by_side_after'])}",
             near,
-            f"{_f(r['crossings_before'])} ({_f(r['tangential_before'])}) → "
-            f"{_f(r['crossings_after'])} ({_f(r['tangential_after'])})",
+            f"{fmt(r['crossings_before'])} ({fmt(r['tangential_before'])}) → "
+            f"{fmt(r['crossings_after'])} ({fmt(r['tangential_after'])})",
             moved,
-            _f(r["wall_s"]),
+            fmt(r["wall_s"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-class _Cell:
-    """One settled scene with the robot behind the gate, for one push (closed with
-    :meth:`close`)."""
-
-    def __init__(
-        self,
-        tier: int,
-        seed: int,
-        n_cables: int | None,
-        config: TraceConfig,
-        cell: CellConfig,
-        camera: Camera,
-    ) -> None:
-        from app.backends.camera_projection import CameraTableProjection
-        from app.backends.factory import make_backend
-        from app.robot.kinematics import YumiKinematics
-        from app.sim.sim_scene import settled_scene_world
-
-        self.camera = camera
-        self.world, _ = settled_scene_world(tier, seed, "none", cell, n_cables, robot=True)
-        self.kin = YumiKinematics(config.robot)
-        self.backend = make_backend(
-            "pybullet",
-            kin=self.kin,
-            cfg=config.robot,
-            world=self.world,
-            camera=self.camera,
-            render_seed=seed,
-        )
-        self.projection = CameraTableProjection(self.camera, cell.table.surface_z_m)
-        self.tier, self.seed = tier, seed
-
-    def truth(self) -> SceneGroundTruth:
-        from app.sim.ground_truth import scene_ground_truth
-
-        record = scene_ground_truth(self.world, self.camera, tier=self.tier, seed=self.seed)
-        return SceneGroundTruth.from_dict(record, "the simulated scene")
-
-    def close(self) -> None:
-        self.backend.close()
-
-
 def _push_once(
-    cell: _Cell,
+    cell: BenchCell,
     tier_key: str,
     k: int,
     plan: PushPlan,
@@ -373,12 +297,6 @@ def _push_once(
     ), image1
 
 
-def _write_picture(path: Path, rgb: np.ndarray) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
-        raise PushBenchError(f"{path}: cannot write the push's picture")
-
-
 def run_push_bench(
     tiers: Sequence[str],
     scenes_per_tier: int,
@@ -404,7 +322,7 @@ def run_push_bench(
     show_progress(0, len(specs), "scenes")
     for n, spec in enumerate(specs):
         tier, n_cables = tier_and_cables(spec.tier_key)
-        cell = _Cell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
         try:
             image0 = cell.backend.capture_image()
             result0 = perceive(image0, config.perception)
@@ -417,14 +335,14 @@ def run_push_bench(
                 started = time.perf_counter()
                 if i > 0:  # the first push finds the scene at its start; the others rebuild it
                     cell.close()
-                    cell = _Cell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
                 record, image1 = _push_once(
                     cell, spec.tier_key, k, plan, (gt0, percent0), config, started
                 )
                 if pictures and image1 is not None and out_dir is not None:
-                    _write_picture(
+                    write_picture(
                         out_dir / f"push_{spec.seed}_{k}.png",
-                        push_picture(image0, image1, plan.path, result0.cable_width_px),
+                        before_after_picture(image0, image1, plan.path, result0.cable_width_px),
                     )
                 log.info(
                     "tier %s seed %d point %d: %s -> %s%%",
@@ -432,7 +350,7 @@ def run_push_bench(
                     spec.seed,
                     k,
                     f"{record.percent_before:.1f}",
-                    _f(record.percent_after),
+                    fmt(record.percent_after),
                 )
                 records.append(record)
         finally:

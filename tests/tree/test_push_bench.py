@@ -13,7 +13,6 @@ from app.tree.push_bench import (
     nearest_two_cables,
     point_still_near,
     push_bench_markdown,
-    push_picture,
     run_push_bench,
     side_by_side_widths,
     summarise,
@@ -125,25 +124,6 @@ def test_the_summary_counts_raised_and_lowered_and_leaves_out_unplanned_pushes()
     assert "3 / 4" in lines[0] and "1 / 1" in lines[0] and "67%" in lines[0]
     assert "30.0 (3.0) → 24.0 (2.0)" in lines[0]
     assert "0 / 0" in lines[1] and "–" in lines[1]  # a tier without pushes
-
-
-def test_a_push_picture_is_the_two_crops_side_by_side_with_the_path_on_both():
-    before = np.zeros((300, 500, 3), np.uint8)
-    after = np.full((300, 500, 3), 40, np.uint8)
-    path = np.array([[200.0, 150.0], [260.0, 150.0]])
-    picture = push_picture(before, after, path, width_px=5.0)
-    # 12 widths (60 px) around the path: x 140..320, y 90..210, each side; a 4 px bar between.
-    assert picture.shape == (121, 2 * 181 + 4, 3)
-    left, bar, right = picture[:, :181], picture[:, 181:185], picture[:, 185:]
-    assert (bar == 255).all()
-    cyan = np.array([0, 220, 255])
-    for side, background in ((left, 0), (right, 40)):
-        on_path = side[60, 60:121]  # the path's row, from its start to its end
-        assert (np.abs(on_path.astype(int) - cyan).sum(axis=1) < 60).mean() > 0.9
-        assert (side[5, :] == background).all()  # away from the path: the image itself
-    # Near the border the crop is cut to the image.
-    corner = push_picture(before, after, np.array([[2.0, 2.0], [30.0, 2.0]]), width_px=5.0)
-    assert corner.shape == (63, 2 * 91 + 4, 3)
 
 
 def test_the_bench_refuses_no_pushes():

@@ -1,0 +1,387 @@
+"""``python run.py bench-dilation``: what one Cluster Dilation does to a scene, one by one.
+
+The dilation's counterpart of :mod:`app.tree.push_bench`: for each seeded scene of the chosen
+tiers (the closed-loop bench's scenes for the same seed, the simulated cell with the robot, no
+objects) the first image is traced once; then each of its cluster points that has a dilation
+plan (up to ``dilations_per_scene`` of them, in the order perception reports them) is dilated
+on its own, from the same settled start (:class:`app.tree.bench_cell.BenchCell`): the skill
+plans the Cluster Dilation at p*, the gated pybullet backend runs it, and the scene is
+captured, traced and scored again. Per dilation, at p* (the point the gripper opened at),
+from the true centrelines (the simulator's state is read for these and for the score only):
+
+- the clearance: the distance from p* to the nearest cable, in cable widths;
+- the free share: how much of the disc of ``REACH_WIDTHS`` widths around p* (about as far
+  as the open fingers reach) lies farther than one width from every cable;
+- the cables within that disc: how many distinct cables pass through it (the cluster's
+  density there);
+- the change in percent correct of the whole scene (CONTRACTS.md §3), whether perception
+  still reports a cluster point within ``POINT_NEAR_WIDTHS`` measured widths of the cluster's
+  divergence point, the scene's crossings, and how far the cables moved near p* and away.
+
+A dilation that spreads the cluster raises the clearance and the free share and lowers the
+count. Two configs (``--robot-config`` with another ``skills.dilation_turn_rad``, say) on the
+same seed dilate the same points from the same states as long as the perception settings
+agree, so their records compare one by one. The records go to ``dilation_bench.json``; the
+printed table has one row per tier; ``pictures`` writes ``dilation_<seed>_<point>.png``, the
+image around p* before and after, side by side, the
+rim of the measured disc drawn on both.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from app.errors import TraceError
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.metric import resample_polyline, score_scene
+from app.perception.dilation_plan import DilationPlan
+from app.perception.divergence import DivergenceKind
+from app.perception.pipeline import PerceptionResult, perceive
+from app.progress import show_progress
+from app.tree.bench_cell import BenchCell, before_after_picture, fmt, write_picture
+from app.tree.episode_bench import tier_and_cables, trial_specs
+from app.tree.tree_config import TraceConfig
+
+log = logging.getLogger(__name__)
+
+#: The disc around p* that the measures read: about the open fingers' reach (25 mm a finger,
+#: about 6 widths of a 4 mm cable, and the fingers' own width), in cable widths.
+REACH_WIDTHS = 8.0
+#: A cluster point within this many measured widths of the dilated one is still there.
+POINT_NEAR_WIDTHS = 4.0
+#: A dilation changed the percent correct when it moved it by more than this many points.
+CHANGE_POINTS = 1.0
+
+
+class DilationBenchError(TraceError):
+    """The dilation bench cannot run as asked."""
+
+
+@dataclass(frozen=True)
+class DilationRecord:
+    """One dilation of the bench (``planned`` False: the skill could not plan it, ``message``
+    says why; the after fields are then None)."""
+
+    tier: str
+    seed: int
+    point: int  # the cluster point's index in the scene's first result
+    xy: tuple[float, float]  # p*, image pixels
+    planned: bool
+    completed: bool
+    message: str
+    percent_before: float
+    percent_after: float | None
+    clearance_before_widths: float
+    clearance_after_widths: float | None
+    free_share_before: float
+    free_share_after: float | None
+    cables_within_before: int
+    cables_within_after: int | None
+    point_still_near: bool | None
+    crossings_before: int
+    crossings_after: int | None
+    moved_mm: tuple[float, float, float] | None  # within 3 cm of p*, 3-10 cm, beyond
+    wall_s: float
+
+
+def _centreline_points(gt: SceneGroundTruth) -> list[np.ndarray]:
+    return [resample_polyline(c.path) for c in gt.cables if len(c.path)]
+
+
+def clearance_widths(gt: SceneGroundTruth, xy: Sequence[float]) -> float:
+    """Distance from ``xy`` to the nearest true centreline, in cable widths (inf: no cable)."""
+    lines = _centreline_points(gt)
+    if not lines:
+        return float("inf")
+    d = min(float(np.min(np.linalg.norm(p - np.asarray(xy, np.float64), axis=1))) for p in lines)
+    return d / gt.cable_width_px
+
+
+def free_share(gt: SceneGroundTruth, xy: Sequence[float], radius_widths: float) -> float:
+    """The share of the disc of ``radius_widths`` cable widths around ``xy`` that lies farther
+    than one width from every true centreline (on a one-pixel grid)."""
+    w = gt.cable_width_px
+    r = radius_widths * w
+    n = int(np.ceil(r))
+    grid = np.mgrid[-n : n + 1, -n : n + 1].reshape(2, -1).T.astype(np.float64)
+    disc = grid[np.hypot(grid[:, 0], grid[:, 1]) <= r] + np.asarray(xy, np.float64)
+    lines = _centreline_points(gt)
+    if not lines:
+        return 1.0
+    distance, _ = cKDTree(np.vstack(lines)).query(disc)
+    return float(np.count_nonzero(distance > w)) / len(disc)
+
+
+def cables_within(gt: SceneGroundTruth, xy: Sequence[float], radius_widths: float) -> int:
+    """How many distinct true cables pass within ``radius_widths`` widths of ``xy``."""
+    r = radius_widths * gt.cable_width_px
+    centre = np.asarray(xy, np.float64)
+    return sum(
+        1 for p in _centreline_points(gt) if float(np.min(np.linalg.norm(p - centre, axis=1))) <= r
+    )
+
+
+def reach_circle(xy: Sequence[float], gt: SceneGroundTruth) -> np.ndarray:
+    """The rim of the disc the measures read around ``xy`` (a closed polyline, pixels)."""
+    r = REACH_WIDTHS * gt.cable_width_px
+    a = np.linspace(0.0, 2.0 * np.pi, 65)
+    return np.column_stack([xy[0] + r * np.cos(a), xy[1] + r * np.sin(a)])
+
+
+def cluster_still_near(result: PerceptionResult, xy: Sequence[float]) -> bool:
+    """Whether ``result`` has a cluster point within ``POINT_NEAR_WIDTHS`` measured widths of
+    ``xy``."""
+    reach = POINT_NEAR_WIDTHS * max(result.cable_width_px, 1.0)
+    return any(
+        d.kind is DivergenceKind.CLUSTER and np.hypot(d.xy[0] - xy[0], d.xy[1] - xy[1]) <= reach
+        for d in result.divergence_points
+    )
+
+
+def _mean(values: Sequence[float]) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
+def summarise(
+    records: Sequence[DilationRecord], tiers: Sequence[str], scenes_per_tier: int
+) -> list[dict[str, Any]]:
+    """One row per tier: the scenes benched and those with a cluster point to dilate;
+    dilations tried, planned and completed; the change in percent correct
+    (mean, standard deviation, how many raised or lowered it by more than ``CHANGE_POINTS``);
+    the clearance, the free share and the cables within reach, before and after (means over
+    the dilations that ran); the share after which a cluster point is still near; mean
+    displacements; wall seconds per dilation."""
+    rows = []
+    for tier in tiers:
+        mine = [r for r in records if r.tier == tier]
+        ran = [r for r in mine if r.planned and r.percent_after is not None]
+        delta = [r.percent_after - r.percent_before for r in ran]  # type: ignore[operator]
+        moved = np.array([r.moved_mm for r in ran if r.moved_mm is not None]).reshape(-1, 3)
+
+        def after(name: str, ran: Sequence[DilationRecord] = ran) -> float | None:
+            return _mean([v for r in ran if (v := getattr(r, name)) is not None])
+
+        rows.append(
+            {
+                "tier": tier,
+                "scenes": scenes_per_tier,
+                "scenes_with_dilations": len({r.seed for r in mine}),
+                "dilations": len(mine),
+                "planned": len(ran),
+                "completed": sum(r.completed for r in ran),
+                "change_mean": _mean(delta),
+                "change_std": float(np.std(delta)) if delta else None,
+                "raised": sum(d > CHANGE_POINTS for d in delta),
+                "lowered": sum(d < -CHANGE_POINTS for d in delta),
+                "clearance_before": _mean([r.clearance_before_widths for r in ran]),
+                "clearance_after": after("clearance_after_widths"),
+                "free_share_before": _mean([r.free_share_before for r in ran]),
+                "free_share_after": after("free_share_after"),
+                "cables_within_before": _mean([r.cables_within_before for r in ran]),
+                "cables_within_after": after("cables_within_after"),
+                "point_still_near": _mean([float(bool(r.point_still_near)) for r in ran]),
+                "crossings_before": _mean([r.crossings_before for r in ran]),
+                "crossings_after": after("crossings_after"),
+                "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
+                "wall_s": _mean([r.wall_s for r in mine]),
+            }
+        )
+    return rows
+
+
+def dilation_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The summary rows as a Markdown table."""
+    cols = [
+        "tier",
+        "scenes (with a cluster point)",
+        "dilations planned / tried",
+        "completed",
+        "change in % correct",
+        "raised / lowered",
+        "clearance at p*, widths: before → after",
+        "free share within reach: before → after",
+        "cables within reach: before → after",
+        "cluster point still near",
+        "crossings: before → after",
+        "moved mm: <3 / 3-10 / >10 cm",
+        "wall s/dilation",
+    ]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 12) + "|"]
+    for r in rows:
+        moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
+        near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
+        change = fmt(r["change_mean"]) + (
+            "" if r["change_std"] is None else f" ± {r['change_std']:.1f}"
+        )
+        cells = [
+            r["tier"],
+            f"{r['scenes']} ({r['scenes_with_dilations']})",
+            f"{r['planned']} / {r['dilations']}",
+            str(r["completed"]),
+            change,
+            f"{r['raised']} / {r['lowered']}",
+            f"{fmt(r['clearance_before'])} → {fmt(r['clearance_after'])}",
+            f"{fmt(r['free_share_before'], 2)} → {fmt(r['free_share_after'], 2)}",
+            f"{fmt(r['cables_within_before'])} → {fmt(r['cables_within_after'])}",
+            near,
+            f"{fmt(r['crossings_before'])} → {fmt(r['crossings_after'])}",
+            moved,
+            fmt(r["wall_s"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _dilate_once(
+    cell: BenchCell,
+    tier_key: str,
+    k: int,
+    plan: DilationPlan,
+    centre_xy: tuple[float, float],
+    before: tuple[SceneGroundTruth, float],
+    config: TraceConfig,
+    started: float,
+) -> tuple[DilationRecord, np.ndarray | None]:
+    """Dilate ``plan`` in ``cell`` (at its start state) and measure it at p*; ``centre_xy`` is
+    the cluster's divergence point, ``before`` the start's truth and percent correct. Also the
+    image after the dilation (None: not planned)."""
+    from app.backends.sim_bench import displacement_by_distance
+    from skills.cluster_dilation import ClusterDilation
+    from skills.sequence import execute_plan
+
+    gt0, percent0 = before
+    xy = plan.point_xy
+    common = dict(
+        tier=tier_key,
+        seed=cell.seed,
+        point=k,
+        xy=xy,
+        percent_before=percent0,
+        clearance_before_widths=clearance_widths(gt0, xy),
+        free_share_before=free_share(gt0, xy, REACH_WIDTHS),
+        cables_within_before=cables_within(gt0, xy, REACH_WIDTHS),
+        crossings_before=gt0.crossings,
+    )
+    skill = ClusterDilation(cell.kin, config.robot).plan(plan, cell.projection)
+    if not skill.ok:
+        return DilationRecord(
+            **common,
+            planned=False,
+            completed=False,
+            message=skill.outcome.message,
+            percent_after=None,
+            clearance_after_widths=None,
+            free_share_after=None,
+            cables_within_after=None,
+            point_still_near=None,
+            crossings_after=None,
+            moved_mm=None,
+            wall_s=time.perf_counter() - started,
+        ), None
+    points0 = cell.world.all_cable_points()
+    outcome = execute_plan(cell.backend, skill)
+    points1 = cell.world.all_cable_points()
+    on_table = np.array([cell.projection.pixel_to_table(xy)] * 2)
+    moved = displacement_by_distance(points0, points1, on_table)
+    image1 = cell.backend.capture_image()
+    result1 = perceive(image1, config.perception)
+    gt1 = cell.truth()
+    return DilationRecord(
+        **common,
+        planned=True,
+        completed=outcome.ok,
+        message=outcome.message,
+        percent_after=score_scene(gt1, [c.path for c in result1.cables]).percent_correct,
+        clearance_after_widths=clearance_widths(gt1, xy),
+        free_share_after=free_share(gt1, xy, REACH_WIDTHS),
+        cables_within_after=cables_within(gt1, xy, REACH_WIDTHS),
+        point_still_near=cluster_still_near(result1, centre_xy),
+        crossings_after=gt1.crossings,
+        moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
+        wall_s=time.perf_counter() - started,
+    ), image1
+
+
+def run_dilation_bench(
+    tiers: Sequence[str],
+    scenes_per_tier: int,
+    dilations_per_scene: int,
+    seed: int,
+    config: TraceConfig,
+    out_dir: Path | None = None,
+    pictures: bool = False,
+) -> tuple[list[DilationRecord], list[dict[str, Any]]]:
+    """Run the bench (module docstring); the records and the per-tier summary, also written
+    to ``out_dir / "dilation_bench.json"`` when given (and with ``pictures``, each planned
+    dilation's picture there)."""
+    if dilations_per_scene < 1:
+        raise DilationBenchError(f"--dilations must be at least 1, got {dilations_per_scene}")
+    if pictures and out_dir is None:
+        raise DilationBenchError("pictures need an output folder")
+    from app.sim.camera import Camera, load_camera_config
+    from app.sim.cell_config import load_cell_config
+
+    specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
+    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
+    records: list[DilationRecord] = []
+    show_progress(0, len(specs), "scenes")
+    for n, spec in enumerate(specs):
+        tier, n_cables = tier_and_cables(spec.tier_key)
+        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+        try:
+            image0 = cell.backend.capture_image()
+            result0 = perceive(image0, config.perception)
+            gt0 = cell.truth()
+            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
+            chosen = [
+                (k, plan, result0.divergence_points[k].xy)
+                for k, plan in enumerate(result0.plans)
+                if isinstance(plan, DilationPlan)
+            ][:dilations_per_scene]
+            for i, (k, plan, centre) in enumerate(chosen):
+                started = time.perf_counter()
+                if i > 0:  # the first finds the scene at its start; the others rebuild it
+                    cell.close()
+                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+                record, image1 = _dilate_once(
+                    cell, spec.tier_key, k, plan, centre, (gt0, percent0), config, started
+                )
+                if pictures and image1 is not None and out_dir is not None:
+                    write_picture(
+                        out_dir / f"dilation_{spec.seed}_{k}.png",
+                        before_after_picture(
+                            image0, image1, reach_circle(plan.point_xy, gt0), result0.cable_width_px
+                        ),
+                    )
+                log.info(
+                    "tier %s seed %d point %d: clearance %.1f -> %s widths",
+                    spec.tier_key,
+                    spec.seed,
+                    k,
+                    record.clearance_before_widths,
+                    fmt(record.clearance_after_widths),
+                )
+                records.append(record)
+        finally:
+            cell.close()
+        show_progress(n + 1, len(specs), "scenes")
+    rows = summarise(records, tiers, scenes_per_tier)
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        doc = {
+            "seed": seed,
+            "scenes_per_tier": scenes_per_tier,
+            "dilations_per_scene": dilations_per_scene,
+        }
+        doc |= {"tiers": rows, "dilations": [asdict(r) for r in records]}
+        (out_dir / "dilation_bench.json").write_text(json.dumps(doc, indent=1))
+    return records, rows
