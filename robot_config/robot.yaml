@@ -125,7 +125,8 @@ skills:
   approach_clearance_m: 0.02
   # a ridge-following push is cut into straight lines about this long [0.001..0.05]
   ridge_waypoint_m: 0.01
-  # a dilation turns the wrist this far one way and back (half a turn) [0.1..3.2]
+  # a dilation turns the wrist this far one way and back (half a turn; 0: it opens the
+  # fingers and lifts them without turning) [0..3.2]
   dilation_turn_rad: 3.14159
   # a grasp goes at most this close to the contact floor [0..0.01]
   grasp_clearance_m: 0.0015

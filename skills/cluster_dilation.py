@@ -8,7 +8,8 @@ onto the table and plans, for the arm of its choice:
 3. open the gripper fully (0.025 m per finger);
 4. turn the wrist half a turn one way and back: joint moves of the last joint (joint 6),
    whose axis passes through the TCP, so the fingertips turn on the spot at the push height;
-   the way with more room to the joint's limits is taken;
+   the way with more room to the joint's limits is taken (``skills.dilation_turn_rad`` sets
+   the turn; 0 leaves it out);
 5. a straight line up to the approach height with the fingers still open, then close the
    gripper there, above the cables; a joint move home.
 
@@ -70,14 +71,15 @@ class ClusterDilation:
             b.approach([*point, self.approach_z_m], yaw_rad, "above p*")
             b.line_move([*point, self.push_z_m], "down into the cluster", contact=True)
             b.gripper(FINGER_RANGE_M[1])
-            down = b.q.copy()
-            lower, upper = self.kin.joint_limits(b.arm)
-            room_up = upper[WRIST_JOINT] - down[WRIST_JOINT]
-            room_down = down[WRIST_JOINT] - lower[WRIST_JOINT]
-            turned = down.copy()
-            turned[WRIST_JOINT] += self.turn_rad if room_up >= room_down else -self.turn_rad
-            b.joint_move(turned, "turn the wrist", contact=True)
-            b.joint_move(down, "turn the wrist back", contact=True)
+            if self.turn_rad > 0.0:
+                down = b.q.copy()
+                lower, upper = self.kin.joint_limits(b.arm)
+                room_up = upper[WRIST_JOINT] - down[WRIST_JOINT]
+                room_down = down[WRIST_JOINT] - lower[WRIST_JOINT]
+                turned = down.copy()
+                turned[WRIST_JOINT] += self.turn_rad if room_up >= room_down else -self.turn_rad
+                b.joint_move(turned, "turn the wrist", contact=True)
+                b.joint_move(down, "turn the wrist back", contact=True)
             b.line_move([*point, self.approach_z_m], "lift with the fingers open", contact=True)
             b.gripper(0.0)
             b.joint_move(self.kin.nominal(b.arm), "home")

@@ -171,7 +171,9 @@ class SkillsConfig:
     ridge_waypoint_m: float = bounded(
         0.001, 0.05, "a ridge-following push is cut into straight lines about this long"
     )
-    dilation_turn_rad: float = bounded(0.1, 3.2, "a dilation turns the wrist this far and back")
+    dilation_turn_rad: float = bounded(
+        0.0, 3.2, "a dilation turns the wrist this far and back (0: no turn)"
+    )
     grasp_clearance_m: float = bounded(
         0.0, 0.01, "a grasp goes at most this close to the contact floor"
     )

@@ -3,6 +3,8 @@ open, close above the cables, home."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -67,6 +69,27 @@ def test_dilation_turns_the_open_gripper_at_push_height(
         tcp = kin.tcp_positions(arm, traj.positions_rad)
         assert np.linalg.norm(tcp - bottom.position, axis=1).max() < 1e-3
     assert kin.tcp_pose(arm, lift.goal).position[2] == pytest.approx(skill.approach_z_m, abs=1e-3)
+
+
+def test_a_dilation_with_no_turn_opens_the_fingers_at_p_star_and_lifts(
+    kin: YumiKinematics, cfg: RobotConfig, projection: AffineProjection
+) -> None:
+    no_turn = dataclasses.replace(
+        cfg, skills=dataclasses.replace(cfg.skills, dilation_turn_rad=0.0)
+    )
+    skill = ClusterDilation(kin, no_turn)
+    plan = skill.plan(dilation_plan(projection, 0.3, -0.15), projection)
+    assert_chained_and_gated(plan, kin, no_turn)
+    kinds = ["g" if isinstance(s, GripperCommand) else "m" for s in plan.steps]
+    assert kinds == ["g", "m", "m", "g", "m", "g", "m"]
+    _, down, lift, _ = plan.trajectories
+    # the wrist is where it went down when the fingers lift: no turn in between
+    np.testing.assert_allclose(lift.start, down.goal, atol=1e-12)
+    bottom = kin.tcp_pose("right", down.goal)
+    assert bottom.position[2] == pytest.approx(skill.push_z_m, abs=1e-3)
+    assert kin.tcp_pose("right", lift.goal).position[2] == pytest.approx(
+        skill.approach_z_m, abs=1e-3
+    )
 
 
 def test_dilation_executes_through_the_gate(
