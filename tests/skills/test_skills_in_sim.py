@@ -194,6 +194,40 @@ def _cluster(
     return _cell(cell, camera, kin, cfg, hubs, lines)
 
 
+def _slack_cluster(
+    cell: CellConfig,
+    camera: Camera,
+    kin: YumiKinematics,
+    cfg: RobotConfig,
+    spacing_m: float,
+    amplitude_m: float,
+    wavelength_m: float,
+) -> Cell:
+    """Four cables ``spacing_m`` apart around (0.38, 0.05), the two nearest that far from it,
+    each waving across its line (``amplitude_m``, ``wavelength_m``; neighbours a quarter wave
+    apart) between two hubs: cable with slack where the gripper opens, as in a cluster of a
+    real scene. (The bowed cables of :func:`_cluster` are nearly taut there: opening the
+    fingers among them stretches them, and they spring back once the fingers lift.)"""
+    px, py, hub_dy = 0.38, 0.05, 0.16
+    y = np.linspace(py - hub_dy + 0.025, py + hub_dy - 0.025, 160)
+    envelope = np.clip((hub_dy - 0.025 - np.abs(y - py)) / 0.03, 0.0, 1.0)  # straight at hubs
+    offsets = (-2 * spacing_m, -spacing_m, spacing_m, 2 * spacing_m)
+    lines = [
+        np.column_stack(
+            [
+                px
+                + dx
+                + amplitude_m
+                * envelope
+                * np.sin(2 * np.pi * (y - py) / wavelength_m + ((k + 1) % 2) * np.pi / 2),
+                y,
+            ]
+        )
+        for k, dx in enumerate(offsets)
+    ]
+    return _cell(cell, camera, kin, cfg, [(px, py - hub_dy), (px, py + hub_dy)], lines)
+
+
 @pytest.fixture
 def cluster(
     cell: CellConfig, camera: Camera, kin: YumiKinematics, cfg: RobotConfig
@@ -231,19 +265,27 @@ def _dilate(c: Cell, point: np.ndarray) -> None:
 
 
 @pytest.mark.parametrize(
-    ("spacing_m", "bow_m", "shift_m"),
-    [(0.013, 0.03, 0.0), (0.011, 0.03, 0.0), (0.015, 0.02, 0.003)],
+    ("shape", "shift_m"),
+    [
+        (("bowed", 0.013, 0.03), 0.0),
+        (("bowed", 0.011, 0.03), 0.0),
+        (("bowed", 0.015, 0.02), 0.003),
+        (("slack", 0.011, 0.008, 0.06), 0.0),
+        (("slack", 0.013, 0.010, 0.08), 0.0),
+        (("slack", 0.013, 0.008, 0.045), 0.0),
+    ],
 )
 def test_a_cluster_dilation_frees_room_around_p_star(
     cell: CellConfig,
     camera: Camera,
     kin: YumiKinematics,
     cfg: RobotConfig,
-    spacing_m: float,
-    bow_m: float,
+    shape: tuple,
     shift_m: float,
 ) -> None:
-    c = _cluster(cell, camera, kin, cfg, spacing_m, bow_m)
+    kind, *sizes = shape
+    make = _cluster if kind == "bowed" else _slack_cluster
+    c = make(cell, camera, kin, cfg, *sizes)
     try:
         point = np.array([0.38 + shift_m, 0.05])
         before = _free_area_m2(c.world, point, 0.03)
@@ -258,20 +300,28 @@ def test_a_cluster_dilation_frees_room_around_p_star(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="known defect: the opened fingers free the room around p* (the test above), but "
-    "while the wrist turns they hook a cable and drag it round and back across p*: here the "
-    "nearest cable goes from 13.0 to 3.3 mm, 17.0 needed",
+    reason="known defect: the opened fingers push the cables out of the way, but while the "
+    "wrist turns a finger hooks a cable where it crosses the fingers' circle and drags it in "
+    "across p*: the nearest cable goes from 10.3 to 5.0 mm, 14.3 needed (the free area within "
+    "3 cm still grows, 16.0 to 23.2 cm^2). Without the turn (skills.dilation_turn_rad 0) it "
+    "goes to 19.0 mm here, but over generated scenes it frees less room (run.py "
+    "bench-dilation)",
 )
-def test_a_cluster_dilation_spreads_the_cables_around_p_star(cluster: Cell) -> None:
-    world = cluster.world
-    point = np.array([0.38, 0.05])
-    before = _clearance(world, point)
-    ends = _all_ends(world)
-    _dilate(cluster, point)
-    after = _clearance(world, point)
-    width = world.cell.cable.diameter_m
-    assert after >= before + width, f"clearance {before * 1e3:.1f} -> {after * 1e3:.1f} mm"
-    _assert_cables_sound(world, ends)
+def test_a_cluster_dilation_spreads_the_cables_around_p_star(
+    cell: CellConfig, camera: Camera, kin: YumiKinematics, cfg: RobotConfig
+) -> None:
+    c = _slack_cluster(cell, camera, kin, cfg, 0.013, 0.010, 0.08)
+    try:
+        point = np.array([0.38, 0.05])
+        before = _clearance(c.world, point)
+        ends = _all_ends(c.world)
+        _dilate(c, point)
+        after = _clearance(c.world, point)
+        width = c.world.cell.cable.diameter_m
+        assert after >= before + width, f"clearance {before * 1e3:.1f} -> {after * 1e3:.1f} mm"
+        _assert_cables_sound(c.world, ends)
+    finally:
+        c.world.close()
 
 
 def test_pick_and_place_carries_a_box_to_the_drop_point(cluster: Cell, cell: CellConfig) -> None:
