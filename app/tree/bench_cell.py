@@ -1,28 +1,41 @@
 """What the single-primitive benches share: a settled scene with the robot behind the gate,
-the before-and-after picture of one primitive, and the tables' number format.
+the loop that runs one primitive at a time from the same start, the before-and-after picture
+of one primitive, and the tables' number format.
 
 The push bench (:mod:`app.tree.push_bench`) and the dilation bench
-(:mod:`app.tree.dilation_bench`) run one primitive at a time from the same settled start: a
-:class:`BenchCell` is the closed-loop bench's scene for a seed (no objects), laid out and
-settled again each time it is built, with the gated pybullet backend and the camera's table
-projection the skills plan with.
+(:mod:`app.tree.dilation_bench`) run one primitive at a time from the same settled start
+(:func:`run_one_at_a_time`): a :class:`BenchCell` is the closed-loop bench's scene for a seed
+(no objects), laid out and settled again each time it is built, with the gated pybullet
+backend and the camera's table projection the skills plan with; :class:`SceneStart` is what
+the first image of it showed.
 """
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import cv2
 import numpy as np
 
 from app.errors import TraceError
 from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.metric import score_scene
+from app.perception.pipeline import PerceptionResult, perceive
+from app.progress import show_progress
+from app.tree.episode_bench import tier_and_cables, trial_specs
 from app.tree.tree_config import TraceConfig
 
 if TYPE_CHECKING:
     from app.sim.camera import Camera
     from app.sim.cell_config import CellConfig
+    from skills.sequence import SkillPlan
+
+Plan = TypeVar("Plan")
+Record = TypeVar("Record")
 
 #: A picture shows this many measured cable widths around the primitive's path.
 PICTURE_MARGIN_WIDTHS = 12.0
@@ -74,6 +87,102 @@ class BenchCell:
 
     def close(self) -> None:
         self.backend.close()
+
+
+@dataclass(frozen=True)
+class SceneStart:
+    """A scene's first state, which every primitive of the bench starts from: its image, what
+    perception found in it, its ground truth and the percent correct of that answer."""
+
+    image: np.ndarray
+    result: PerceptionResult
+    truth: SceneGroundTruth
+    percent: float
+
+
+@dataclass(frozen=True)
+class AfterPrimitive:
+    """What one primitive did: how it ended, how far it moved the cables (m: within 3 cm of its
+    path, 3-10 cm, beyond), and the scene after it: image, perception, truth, percent correct."""
+
+    ok: bool
+    message: str
+    moved_m: tuple[float, float, float]
+    image: np.ndarray
+    result: PerceptionResult
+    truth: SceneGroundTruth
+    percent: float
+
+
+def run_and_observe(
+    cell: BenchCell, plan: SkillPlan, path_px: np.ndarray, config: TraceConfig
+) -> AfterPrimitive:
+    """Run the skill ``plan`` (one that planned) through the cell's backend to its end, then
+    capture, trace and score the scene; displacements are measured from the primitive's path
+    ``path_px`` (image pixels, mapped onto the table)."""
+    from app.backends.sim_bench import displacement_by_distance
+    from skills.sequence import execute_plan
+
+    points0 = cell.world.all_cable_points()
+    outcome = execute_plan(cell.backend, plan)
+    points1 = cell.world.all_cable_points()
+    on_table = np.array([cell.projection.pixel_to_table(q) for q in path_px])
+    moved = displacement_by_distance(points0, points1, on_table)
+    image = cell.backend.capture_image()
+    result = perceive(image, config.perception)
+    truth = cell.truth()
+    percent = score_scene(truth, [c.path for c in result.cables]).percent_correct
+    near, middle, far = moved
+    return AfterPrimitive(
+        outcome.ok, outcome.message, (near, middle, far), image, result, truth, percent
+    )
+
+
+def run_one_at_a_time(
+    tiers: Sequence[str],
+    scenes_per_tier: int,
+    seed: int,
+    config: TraceConfig,
+    choose: Callable[[PerceptionResult], list[tuple[int, Plan]]],
+    run_one: Callable[
+        [BenchCell, str, int, Plan, SceneStart, float], tuple[Record, np.ndarray | None]
+    ],
+    after: Callable[[int, int, Plan, SceneStart, np.ndarray], None] | None = None,
+) -> list[Record]:
+    """For each of the closed-loop bench's scenes (no objects) of ``tiers``: trace its first
+    image, then run ``run_one`` for every ``(point index, plan)`` that ``choose`` picks from
+    that result, each in the scene laid out and settled again from its seed (the first finds
+    it at its start). ``after(scene seed, point, plan, start, image after)`` sees every
+    primitive that ran (to draw its picture, say). The records, in order."""
+    from app.sim.camera import Camera, load_camera_config
+    from app.sim.cell_config import load_cell_config
+
+    specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
+    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
+    records: list[Record] = []
+    show_progress(0, len(specs), "scenes")
+    for n, spec in enumerate(specs):
+        tier, n_cables = tier_and_cables(spec.tier_key)
+        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+        try:
+            image0 = cell.backend.capture_image()
+            result0 = perceive(image0, config.perception)
+            gt0 = cell.truth()
+            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
+            start = SceneStart(image0, result0, gt0, percent0)
+            for i, (k, plan) in enumerate(choose(result0)):
+                started = time.perf_counter()
+                if i > 0:
+                    cell.close()
+                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+                record, image1 = run_one(cell, spec.tier_key, k, plan, start, started)
+                if after is not None and image1 is not None:
+                    after(spec.seed, k, plan, start, image1)
+                records.append(record)
+        finally:
+            cell.close()
+        show_progress(n + 1, len(specs), "scenes")
+    return records
 
 
 def before_after_picture(

@@ -42,13 +42,19 @@ from scipy.spatial import cKDTree
 
 from app.errors import TraceError
 from app.evaluation.ground_truth import SceneGroundTruth
-from app.evaluation.metric import resample_polyline, score_scene
+from app.evaluation.metric import resample_polyline
 from app.perception.dilation_plan import DilationPlan
 from app.perception.divergence import DivergenceKind
-from app.perception.pipeline import PerceptionResult, perceive
-from app.progress import show_progress
-from app.tree.bench_cell import BenchCell, before_after_picture, fmt, write_picture
-from app.tree.episode_bench import tier_and_cables, trial_specs
+from app.perception.pipeline import PerceptionResult
+from app.tree.bench_cell import (
+    BenchCell,
+    SceneStart,
+    before_after_picture,
+    fmt,
+    run_and_observe,
+    run_one_at_a_time,
+    write_picture,
+)
 from app.tree.tree_config import TraceConfig
 
 log = logging.getLogger(__name__)
@@ -246,19 +252,15 @@ def _dilate_once(
     tier_key: str,
     k: int,
     plan: DilationPlan,
-    centre_xy: tuple[float, float],
-    before: tuple[SceneGroundTruth, float],
-    config: TraceConfig,
+    start: SceneStart,
     started: float,
+    config: TraceConfig,
 ) -> tuple[DilationRecord, np.ndarray | None]:
-    """Dilate ``plan`` in ``cell`` (at its start state) and measure it at p*; ``centre_xy`` is
-    the cluster's divergence point, ``before`` the start's truth and percent correct. Also the
+    """Dilate ``plan`` in ``cell`` (at the scene's ``start``) and measure it at p*. Also the
     image after the dilation (None: not planned)."""
-    from app.backends.sim_bench import displacement_by_distance
     from skills.cluster_dilation import ClusterDilation
-    from skills.sequence import execute_plan
 
-    gt0, percent0 = before
+    gt0, percent0 = start.truth, start.percent
     xy = plan.point_xy
     common = dict(
         tier=tier_key,
@@ -287,28 +289,21 @@ def _dilate_once(
             moved_mm=None,
             wall_s=time.perf_counter() - started,
         ), None
-    points0 = cell.world.all_cable_points()
-    outcome = execute_plan(cell.backend, skill)
-    points1 = cell.world.all_cable_points()
-    on_table = np.array([cell.projection.pixel_to_table(xy)] * 2)
-    moved = displacement_by_distance(points0, points1, on_table)
-    image1 = cell.backend.capture_image()
-    result1 = perceive(image1, config.perception)
-    gt1 = cell.truth()
+    after = run_and_observe(cell, skill, np.array([xy, xy]), config)
     return DilationRecord(
         **common,
         planned=True,
-        completed=outcome.ok,
-        message=outcome.message,
-        percent_after=score_scene(gt1, [c.path for c in result1.cables]).percent_correct,
-        clearance_after_widths=clearance_widths(gt1, xy),
-        free_share_after=free_share(gt1, xy, REACH_WIDTHS),
-        cables_within_after=cables_within(gt1, xy, REACH_WIDTHS),
-        point_still_near=cluster_still_near(result1, centre_xy),
-        crossings_after=gt1.crossings,
-        moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
+        completed=after.ok,
+        message=after.message,
+        percent_after=after.percent,
+        clearance_after_widths=clearance_widths(after.truth, xy),
+        free_share_after=free_share(after.truth, xy, REACH_WIDTHS),
+        cables_within_after=cables_within(after.truth, xy, REACH_WIDTHS),
+        point_still_near=cluster_still_near(after.result, plan.center_xy),
+        crossings_after=after.truth.crossings,
+        moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
         wall_s=time.perf_counter() - started,
-    ), image1
+    ), after.image
 
 
 def run_dilation_bench(
@@ -327,53 +322,43 @@ def run_dilation_bench(
         raise DilationBenchError(f"--dilations must be at least 1, got {dilations_per_scene}")
     if pictures and out_dir is None:
         raise DilationBenchError("pictures need an output folder")
-    from app.sim.camera import Camera, load_camera_config
-    from app.sim.cell_config import load_cell_config
 
-    specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
-    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
-    records: list[DilationRecord] = []
-    show_progress(0, len(specs), "scenes")
-    for n, spec in enumerate(specs):
-        tier, n_cables = tier_and_cables(spec.tier_key)
-        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-        try:
-            image0 = cell.backend.capture_image()
-            result0 = perceive(image0, config.perception)
-            gt0 = cell.truth()
-            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
-            chosen = [
-                (k, plan, result0.divergence_points[k].xy)
-                for k, plan in enumerate(result0.plans)
-                if isinstance(plan, DilationPlan)
-            ][:dilations_per_scene]
-            for i, (k, plan, centre) in enumerate(chosen):
-                started = time.perf_counter()
-                if i > 0:  # the first finds the scene at its start; the others rebuild it
-                    cell.close()
-                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-                record, image1 = _dilate_once(
-                    cell, spec.tier_key, k, plan, centre, (gt0, percent0), config, started
-                )
-                if pictures and image1 is not None and out_dir is not None:
-                    write_picture(
-                        out_dir / f"dilation_{spec.seed}_{k}.png",
-                        before_after_picture(
-                            image0, image1, reach_circle(plan.point_xy, gt0), result0.cable_width_px
-                        ),
-                    )
-                log.info(
-                    "tier %s seed %d point %d: clearance %.1f -> %s widths",
-                    spec.tier_key,
-                    spec.seed,
-                    k,
-                    record.clearance_before_widths,
-                    fmt(record.clearance_after_widths),
-                )
-                records.append(record)
-        finally:
-            cell.close()
-        show_progress(n + 1, len(specs), "scenes")
+    def choose(result: PerceptionResult) -> list[tuple[int, DilationPlan]]:
+        plans = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, DilationPlan)]
+        return plans[:dilations_per_scene]
+
+    def run_one(
+        cell: BenchCell,
+        tier_key: str,
+        k: int,
+        plan: DilationPlan,
+        start: SceneStart,
+        started: float,
+    ) -> tuple[DilationRecord, np.ndarray | None]:
+        record, image1 = _dilate_once(cell, tier_key, k, plan, start, started, config)
+        log.info(
+            "tier %s seed %d point %d: clearance %.1f -> %s widths",
+            tier_key,
+            cell.seed,
+            k,
+            record.clearance_before_widths,
+            fmt(record.clearance_after_widths),
+        )
+        return record, image1
+
+    def picture(
+        seed: int, k: int, plan: DilationPlan, start: SceneStart, image1: np.ndarray
+    ) -> None:
+        assert out_dir is not None  # checked above: pictures need a folder
+        rim = reach_circle(plan.point_xy, start.truth)
+        write_picture(
+            out_dir / f"dilation_{seed}_{k}.png",
+            before_after_picture(start.image, image1, rim, start.result.cable_width_px),
+        )
+
+    records = run_one_at_a_time(
+        tiers, scenes_per_tier, seed, config, choose, run_one, picture if pictures else None
+    )
     rows = summarise(records, tiers, scenes_per_tier)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

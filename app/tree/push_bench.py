@@ -47,12 +47,18 @@ from scipy.spatial import cKDTree
 
 from app.errors import TraceError
 from app.evaluation.ground_truth import SceneGroundTruth
-from app.evaluation.metric import resample_polyline, score_scene
-from app.perception.pipeline import PerceptionResult, perceive
+from app.evaluation.metric import resample_polyline
+from app.perception.pipeline import PerceptionResult
 from app.perception.push_plan import PushPlan
-from app.progress import show_progress
-from app.tree.bench_cell import BenchCell, before_after_picture, fmt, write_picture
-from app.tree.episode_bench import tier_and_cables, trial_specs
+from app.tree.bench_cell import (
+    BenchCell,
+    SceneStart,
+    before_after_picture,
+    fmt,
+    run_and_observe,
+    run_one_at_a_time,
+    write_picture,
+)
 from app.tree.tree_config import TraceConfig
 
 log = logging.getLogger(__name__)
@@ -235,17 +241,15 @@ def _push_once(
     tier_key: str,
     k: int,
     plan: PushPlan,
-    before: tuple[SceneGroundTruth, float],
-    config: TraceConfig,
+    start: SceneStart,
     started: float,
+    config: TraceConfig,
 ) -> tuple[PushRecord, np.ndarray | None]:
-    """Push ``plan`` in ``cell`` (at its start state) and measure it; ``before`` is the
-    start's truth and percent correct. Also the image after the push (None: not planned)."""
-    from app.backends.sim_bench import displacement_by_distance
+    """Push ``plan`` in ``cell`` (at the scene's ``start``) and measure it. Also the image
+    after the push (None: not planned)."""
     from skills.divergence_push import DivergencePush
-    from skills.sequence import execute_plan
 
-    gt0, percent0 = before
+    gt0, percent0 = start.truth, start.percent
     path = np.asarray(plan.path, np.float64)
     pair = nearest_two_cables(gt0, plan.through_xy)
     common = dict(
@@ -273,28 +277,20 @@ def _push_once(
             moved_mm=None,
             wall_s=time.perf_counter() - started,
         ), None
-    points0 = cell.world.all_cable_points()
-    outcome = execute_plan(cell.backend, skill)
-    points1 = cell.world.all_cable_points()
-    on_table = np.array([cell.projection.pixel_to_table(p) for p in path])
-    moved = displacement_by_distance(points0, points1, on_table)
-    image1 = cell.backend.capture_image()
-    result1 = perceive(image1, config.perception)
-    gt1 = cell.truth()
-    percent1 = score_scene(gt1, [c.path for c in result1.cables]).percent_correct
+    after = run_and_observe(cell, skill, path, config)
     return PushRecord(
         **common,
         planned=True,
-        completed=outcome.ok,
-        message=outcome.message,
-        percent_after=percent1,
-        side_by_side_after_widths=side_by_side_widths(gt1, pair, path) if pair else 0.0,
-        point_still_near=point_still_near(result1, path),
-        crossings_after=gt1.crossings,
-        tangential_after=gt1.tangential_crossings,
-        moved_mm=tuple(1000.0 * m for m in moved),  # type: ignore[arg-type]
+        completed=after.ok,
+        message=after.message,
+        percent_after=after.percent,
+        side_by_side_after_widths=side_by_side_widths(after.truth, pair, path) if pair else 0.0,
+        point_still_near=point_still_near(after.result, path),
+        crossings_after=after.truth.crossings,
+        tangential_after=after.truth.tangential_crossings,
+        moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
         wall_s=time.perf_counter() - started,
-    ), image1
+    ), after.image
 
 
 def run_push_bench(
@@ -313,49 +309,35 @@ def run_push_bench(
         raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
     if pictures and out_dir is None:
         raise PushBenchError("pictures need an output folder")
-    from app.sim.camera import Camera, load_camera_config
-    from app.sim.cell_config import load_cell_config
 
-    specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
-    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
-    records: list[PushRecord] = []
-    show_progress(0, len(specs), "scenes")
-    for n, spec in enumerate(specs):
-        tier, n_cables = tier_and_cables(spec.tier_key)
-        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-        try:
-            image0 = cell.backend.capture_image()
-            result0 = perceive(image0, config.perception)
-            gt0 = cell.truth()
-            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
-            chosen = [
-                (k, plan) for k, plan in enumerate(result0.plans) if isinstance(plan, PushPlan)
-            ][:pushes_per_scene]
-            for i, (k, plan) in enumerate(chosen):
-                started = time.perf_counter()
-                if i > 0:  # the first push finds the scene at its start; the others rebuild it
-                    cell.close()
-                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-                record, image1 = _push_once(
-                    cell, spec.tier_key, k, plan, (gt0, percent0), config, started
-                )
-                if pictures and image1 is not None and out_dir is not None:
-                    write_picture(
-                        out_dir / f"push_{spec.seed}_{k}.png",
-                        before_after_picture(image0, image1, plan.path, result0.cable_width_px),
-                    )
-                log.info(
-                    "tier %s seed %d point %d: %s -> %s%%",
-                    spec.tier_key,
-                    spec.seed,
-                    k,
-                    f"{record.percent_before:.1f}",
-                    fmt(record.percent_after),
-                )
-                records.append(record)
-        finally:
-            cell.close()
-        show_progress(n + 1, len(specs), "scenes")
+    def choose(result: PerceptionResult) -> list[tuple[int, PushPlan]]:
+        pushes = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, PushPlan)]
+        return pushes[:pushes_per_scene]
+
+    def run_one(
+        cell: BenchCell, tier_key: str, k: int, plan: PushPlan, start: SceneStart, started: float
+    ) -> tuple[PushRecord, np.ndarray | None]:
+        record, image1 = _push_once(cell, tier_key, k, plan, start, started, config)
+        log.info(
+            "tier %s seed %d point %d: %s -> %s%%",
+            tier_key,
+            cell.seed,
+            k,
+            f"{record.percent_before:.1f}",
+            fmt(record.percent_after),
+        )
+        return record, image1
+
+    def picture(seed: int, k: int, plan: PushPlan, start: SceneStart, image1: np.ndarray) -> None:
+        assert out_dir is not None  # checked above: pictures need a folder
+        write_picture(
+            out_dir / f"push_{seed}_{k}.png",
+            before_after_picture(start.image, image1, plan.path, start.result.cable_width_px),
+        )
+
+    records = run_one_at_a_time(
+        tiers, scenes_per_tier, seed, config, choose, run_one, picture if pictures else None
+    )
     rows = summarise(records, tiers)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
