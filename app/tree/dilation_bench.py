@@ -157,6 +157,14 @@ def _mean(values: Sequence[float]) -> float | None:
     return float(np.mean(values)) if len(values) else None
 
 
+def _clearance_change(r: DilationRecord) -> float:
+    """How much farther the nearest cable lies from p* after the dilation (widths; 0 when it
+    did not run)."""
+    if r.clearance_after_widths is None:
+        return 0.0
+    return r.clearance_after_widths - r.clearance_before_widths
+
+
 def summarise(
     records: Sequence[DilationRecord], tiers: Sequence[str], scenes_per_tier: int
 ) -> list[dict[str, Any]]:
@@ -164,8 +172,8 @@ def summarise(
     dilations tried, planned and completed; the change in percent correct
     (mean, standard deviation, how many raised or lowered it by more than ``CHANGE_POINTS``);
     the clearance, the free share and the cables within reach, before and after (means over
-    the dilations that ran); the share after which a cluster point is still near; mean
-    displacements; wall seconds per dilation."""
+    the dilations that ran), and how many left p* clearer or less clear; the share after which
+    a cluster point is still near; mean displacements; wall seconds per dilation."""
     rows = []
     for tier in tiers:
         mine = [r for r in records if r.tier == tier]
@@ -188,6 +196,8 @@ def summarise(
                 "change_std": float(np.std(delta)) if delta else None,
                 "raised": sum(d > CHANGE_POINTS for d in delta),
                 "lowered": sum(d < -CHANGE_POINTS for d in delta),
+                "clearer": sum(_clearance_change(r) > 0 for r in ran),
+                "less_clear": sum(_clearance_change(r) < 0 for r in ran),
                 "clearance_before": _mean([r.clearance_before_widths for r in ran]),
                 "clearance_after": after("clearance_after_widths"),
                 "free_share_before": _mean([r.free_share_before for r in ran]),
@@ -213,7 +223,7 @@ def dilation_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
         "completed",
         "change in % correct",
         "raised / lowered",
-        "clearance at p*, widths: before → after",
+        "clearance at p*, widths: before → after (clearer / less clear)",
         "free share within reach: before → after",
         "cables within reach: before → after",
         "cluster point still near",
@@ -235,7 +245,8 @@ def dilation_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
             str(r["completed"]),
             change,
             f"{r['raised']} / {r['lowered']}",
-            f"{fmt(r['clearance_before'])} → {fmt(r['clearance_after'])}",
+            f"{fmt(r['clearance_before'])} → {fmt(r['clearance_after'])} "
+            f"({r['clearer']} / {r['less_clear']})",
             f"{fmt(r['free_share_before'], 2)} → {fmt(r['free_share_after'], 2)}",
             f"{fmt(r['cables_within_before'])} → {fmt(r['cables_within_after'])}",
             near,

@@ -119,12 +119,13 @@ def test_the_summary_counts_scenes_and_leaves_out_unplanned_dilations():
     assert (row["raised"], row["lowered"]) == (1, 1)
     assert row["clearance_before"] == pytest.approx(8.0 / 3)  # the unplanned one left out
     assert row["clearance_after"] == pytest.approx(13.0 / 3)
+    assert (row["clearer"], row["less_clear"]) == (2, 1)
     assert row["point_still_near"] == pytest.approx(1 / 3)
     assert row["wall_s"] == pytest.approx(20.0)
     (empty,) = summarise([], ["3"], 2)
     lines = dilation_bench_markdown([row, empty]).splitlines()[2:]
     assert "5 (2)" in lines[0] and "3 / 4" in lines[0] and "33%" in lines[0]
-    assert "2.7 → 4.3" in lines[0] and "0.50 → 0.90" in lines[0] and "3.0 → 2.0" in lines[0]
+    assert "2.7 → 4.3 (2 / 1)" in lines[0] and "0.50 → 0.90" in lines[0] and "3.0 → 2.0" in lines[0]
     assert "2 (0)" in lines[1] and "0 / 0" in lines[1] and "–" in lines[1]
 
 
