@@ -250,7 +250,14 @@ def cmd_bench_push(args: argparse.Namespace) -> int:
     config = load_trace_config(args.config, args.robot_config, args.tree_config)
     out = output_folder(args.out, REPO_ROOT / "runs" / "bench-push")  # before the first scene
     _, rows = run_push_bench(
-        tiers, args.scenes, args.pushes, args.seed, config, out, pictures=args.pictures
+        tiers,
+        args.scenes,
+        args.pushes,
+        args.seed,
+        config,
+        out,
+        pictures=args.pictures,
+        workers=args.workers,
     )
     sys.stdout.write(push_bench_markdown(rows))
     sys.stdout.write(
@@ -272,7 +279,14 @@ def cmd_bench_dilation(args: argparse.Namespace) -> int:
     config = load_trace_config(args.config, args.robot_config, args.tree_config)
     out = output_folder(args.out, REPO_ROOT / "runs" / "bench-dilation")  # before the first scene
     _, rows = run_dilation_bench(
-        tiers, args.scenes, args.dilations, args.seed, config, out, pictures=args.pictures
+        tiers,
+        args.scenes,
+        args.dilations,
+        args.seed,
+        config,
+        out,
+        pictures=args.pictures,
+        workers=args.workers,
     )
     sys.stdout.write(dilation_bench_markdown(rows))
     sys.stdout.write(
@@ -357,6 +371,7 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
     p.add_argument("--pushes", type=count_arg, default=3, help="pushes per scene (default 3)")
     p.add_argument("--seed", type=seed_arg, default=0)
+    p.add_argument("--workers", type=count_arg, default=1, help="scenes run in parallel")
     p.add_argument("--out", help="write push_bench.json here (default: runs/bench-push)")
     p.add_argument(
         "--pictures",
@@ -375,6 +390,7 @@ def add_episode_commands(sub) -> None:
     p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
     p.add_argument("--dilations", type=count_arg, default=2, help="dilations per scene (default 2)")
     p.add_argument("--seed", type=seed_arg, default=0)
+    p.add_argument("--workers", type=count_arg, default=1, help="scenes run in parallel")
     p.add_argument("--out", help="write dilation_bench.json here (default: runs/bench-dilation)")
     p.add_argument(
         "--pictures",

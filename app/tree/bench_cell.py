@@ -12,11 +12,12 @@ the first image of it showed.
 
 from __future__ import annotations
 
+import multiprocessing
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 import cv2
 import numpy as np
@@ -26,7 +27,7 @@ from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.metric import score_scene
 from app.perception.pipeline import PerceptionResult, perceive
 from app.progress import show_progress
-from app.tree.episode_bench import tier_and_cables, trial_specs
+from app.tree.episode_bench import TrialSpec, tier_and_cables, trial_specs
 from app.tree.tree_config import TraceConfig
 
 if TYPE_CHECKING:
@@ -138,50 +139,88 @@ def run_and_observe(
     )
 
 
+class SinglePrimitive(Generic[Plan, Record]):
+    """One bench's primitive: which plans of a scene's first result it runs, how it runs and
+    measures one, and its picture. Subclasses are module-level (the bench's worker processes
+    get them pickled) and hold the trace config and, for pictures, the output folder."""
+
+    def __init__(self, config: TraceConfig, picture_dir: Path | None) -> None:
+        self.config = config
+        self.picture_dir = picture_dir
+
+    def choose(self, result: PerceptionResult) -> list[tuple[int, Plan]]:
+        """The (point index, plan) pairs to run, in order."""
+        raise NotImplementedError
+
+    def run(
+        self, cell: BenchCell, tier_key: str, k: int, plan: Plan, start: SceneStart, started: float
+    ) -> tuple[Record, np.ndarray | None]:
+        """Run ``plan`` in ``cell`` at the scene's ``start`` and measure it: its record and the
+        image after it (None when the skill could not plan it). ``started``: wall clock."""
+        raise NotImplementedError
+
+    def picture(self, seed: int, k: int, plan: Plan, start: SceneStart, image: np.ndarray) -> None:
+        """Write the picture of one primitive that ran into ``picture_dir``."""
+        raise NotImplementedError
+
+
+def _scene_records(job: tuple[TrialSpec, SinglePrimitive]) -> list:
+    """Every chosen primitive of one scene, each from the scene's first state (a worker)."""
+    from app.sim.camera import Camera, load_camera_config
+    from app.sim.cell_config import load_cell_config
+
+    spec, primitive = job
+    config = primitive.config
+    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
+    tier, n_cables = tier_and_cables(spec.tier_key)
+    records = []
+    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+    try:
+        image0 = cell.backend.capture_image()
+        result0 = perceive(image0, config.perception)
+        gt0 = cell.truth()
+        percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
+        start = SceneStart(image0, result0, gt0, percent0)
+        for i, (k, plan) in enumerate(primitive.choose(result0)):
+            started = time.perf_counter()
+            if i > 0:  # the first finds the scene at its start; the others rebuild it
+                cell.close()
+                cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
+            record, image1 = primitive.run(cell, spec.tier_key, k, plan, start, started)
+            if primitive.picture_dir is not None and image1 is not None:
+                primitive.picture(spec.seed, k, plan, start, image1)
+            records.append(record)
+    finally:
+        cell.close()
+    return records
+
+
 def run_one_at_a_time(
     tiers: Sequence[str],
     scenes_per_tier: int,
     seed: int,
-    config: TraceConfig,
-    choose: Callable[[PerceptionResult], list[tuple[int, Plan]]],
-    run_one: Callable[
-        [BenchCell, str, int, Plan, SceneStart, float], tuple[Record, np.ndarray | None]
-    ],
-    after: Callable[[int, int, Plan, SceneStart, np.ndarray], None] | None = None,
+    primitive: SinglePrimitive[Plan, Record],
+    workers: int = 1,
 ) -> list[Record]:
     """For each of the closed-loop bench's scenes (no objects) of ``tiers``: trace its first
-    image, then run ``run_one`` for every ``(point index, plan)`` that ``choose`` picks from
-    that result, each in the scene laid out and settled again from its seed (the first finds
-    it at its start). ``after(scene seed, point, plan, start, image after)`` sees every
-    primitive that ran (to draw its picture, say). The records, in order."""
-    from app.sim.camera import Camera, load_camera_config
-    from app.sim.cell_config import load_cell_config
-
+    image, then run every ``(point index, plan)`` that ``primitive`` chooses from that result,
+    each in the scene laid out and settled again from its seed (the first finds it at its
+    start), and draw its picture when ``primitive`` has a folder for them. Scenes run in
+    ``workers`` processes; the records, in scene order, do not depend on their number."""
     specs = trial_specs(list(tiers), scenes_per_tier, "none", seed)
-    cell_cfg, camera = load_cell_config(), Camera(load_camera_config())
+    jobs = [(spec, primitive) for spec in specs]
     records: list[Record] = []
     show_progress(0, len(specs), "scenes")
-    for n, spec in enumerate(specs):
-        tier, n_cables = tier_and_cables(spec.tier_key)
-        cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-        try:
-            image0 = cell.backend.capture_image()
-            result0 = perceive(image0, config.perception)
-            gt0 = cell.truth()
-            percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
-            start = SceneStart(image0, result0, gt0, percent0)
-            for i, (k, plan) in enumerate(choose(result0)):
-                started = time.perf_counter()
-                if i > 0:
-                    cell.close()
-                    cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
-                record, image1 = run_one(cell, spec.tier_key, k, plan, start, started)
-                if after is not None and image1 is not None:
-                    after(spec.seed, k, plan, start, image1)
-                records.append(record)
-        finally:
-            cell.close()
-        show_progress(n + 1, len(specs), "scenes")
+    if workers <= 1:
+        for n, job in enumerate(jobs):
+            records.extend(_scene_records(job))
+            show_progress(n + 1, len(specs), "scenes")
+    else:
+        context = multiprocessing.get_context("spawn")
+        with context.Pool(processes=workers) as pool:
+            for n, scene in enumerate(pool.imap(_scene_records, jobs)):
+                records.extend(scene)
+                show_progress(n + 1, len(specs), "scenes")
     return records
 
 

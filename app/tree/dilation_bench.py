@@ -49,6 +49,7 @@ from app.perception.pipeline import PerceptionResult
 from app.tree.bench_cell import (
     BenchCell,
     SceneStart,
+    SinglePrimitive,
     before_after_picture,
     fmt,
     run_and_observe,
@@ -317,28 +318,20 @@ def _dilate_once(
     ), after.image
 
 
-def run_dilation_bench(
-    tiers: Sequence[str],
-    scenes_per_tier: int,
-    dilations_per_scene: int,
-    seed: int,
-    config: TraceConfig,
-    out_dir: Path | None = None,
-    pictures: bool = False,
-) -> tuple[list[DilationRecord], list[dict[str, Any]]]:
-    """Run the bench (module docstring); the records and the per-tier summary, also written
-    to ``out_dir / "dilation_bench.json"`` when given (and with ``pictures``, each planned
-    dilation's picture there)."""
-    if dilations_per_scene < 1:
-        raise DilationBenchError(f"--dilations must be at least 1, got {dilations_per_scene}")
-    if pictures and out_dir is None:
-        raise DilationBenchError("pictures need an output folder")
+class _Dilations(SinglePrimitive[DilationPlan, DilationRecord]):
+    """The dilation bench's primitive: up to ``per_scene`` of a scene's dilation plans, in
+    the order perception reports them."""
 
-    def choose(result: PerceptionResult) -> list[tuple[int, DilationPlan]]:
+    def __init__(self, config: TraceConfig, picture_dir: Path | None, per_scene: int) -> None:
+        super().__init__(config, picture_dir)
+        self.per_scene = per_scene
+
+    def choose(self, result: PerceptionResult) -> list[tuple[int, DilationPlan]]:
         plans = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, DilationPlan)]
-        return plans[:dilations_per_scene]
+        return plans[: self.per_scene]
 
-    def run_one(
+    def run(
+        self,
         cell: BenchCell,
         tier_key: str,
         k: int,
@@ -346,7 +339,7 @@ def run_dilation_bench(
         start: SceneStart,
         started: float,
     ) -> tuple[DilationRecord, np.ndarray | None]:
-        record, image1 = _dilate_once(cell, tier_key, k, plan, start, started, config)
+        record, image1 = _dilate_once(cell, tier_key, k, plan, start, started, self.config)
         log.info(
             "tier %s seed %d point %d: clearance %.1f -> %s widths",
             tier_key,
@@ -358,18 +351,36 @@ def run_dilation_bench(
         return record, image1
 
     def picture(
-        seed: int, k: int, plan: DilationPlan, start: SceneStart, image1: np.ndarray
+        self, seed: int, k: int, plan: DilationPlan, start: SceneStart, image: np.ndarray
     ) -> None:
-        assert out_dir is not None  # checked above: pictures need a folder
+        assert self.picture_dir is not None
         rim = reach_circle(plan.point_xy, start.truth)
         write_picture(
-            out_dir / f"dilation_{seed}_{k}.png",
-            before_after_picture(start.image, image1, rim, start.result.cable_width_px),
+            self.picture_dir / f"dilation_{seed}_{k}.png",
+            before_after_picture(start.image, image, rim, start.result.cable_width_px),
         )
 
-    records = run_one_at_a_time(
-        tiers, scenes_per_tier, seed, config, choose, run_one, picture if pictures else None
-    )
+
+def run_dilation_bench(
+    tiers: Sequence[str],
+    scenes_per_tier: int,
+    dilations_per_scene: int,
+    seed: int,
+    config: TraceConfig,
+    out_dir: Path | None = None,
+    pictures: bool = False,
+    workers: int = 1,
+) -> tuple[list[DilationRecord], list[dict[str, Any]]]:
+    """Run the bench (module docstring) with scenes in ``workers`` processes; the records and
+    the per-tier summary, also written to ``out_dir / "dilation_bench.json"`` when given (and
+    with ``pictures``, each planned dilation's picture there)."""
+    if dilations_per_scene < 1:
+        raise DilationBenchError(f"--dilations must be at least 1, got {dilations_per_scene}")
+    if pictures and out_dir is None:
+        raise DilationBenchError("pictures need an output folder")
+
+    primitive = _Dilations(config, out_dir if pictures else None, dilations_per_scene)
+    records = run_one_at_a_time(tiers, scenes_per_tier, seed, primitive, workers)
     rows = summarise(records, tiers, scenes_per_tier)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

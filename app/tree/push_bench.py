@@ -53,6 +53,7 @@ from app.perception.push_plan import PushPlan
 from app.tree.bench_cell import (
     BenchCell,
     SceneStart,
+    SinglePrimitive,
     before_after_picture,
     fmt,
     run_and_observe,
@@ -293,31 +294,28 @@ def _push_once(
     ), after.image
 
 
-def run_push_bench(
-    tiers: Sequence[str],
-    scenes_per_tier: int,
-    pushes_per_scene: int,
-    seed: int,
-    config: TraceConfig,
-    out_dir: Path | None = None,
-    pictures: bool = False,
-) -> tuple[list[PushRecord], list[dict[str, Any]]]:
-    """Run the bench (module docstring); the records and the per-tier summary, also written
-    to ``out_dir / "push_bench.json"`` when given (and with ``pictures``, each planned push's
-    picture there)."""
-    if pushes_per_scene < 1:
-        raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
-    if pictures and out_dir is None:
-        raise PushBenchError("pictures need an output folder")
+class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
+    """The push bench's primitive: up to ``per_scene`` of a scene's push plans, in the order
+    perception reports them."""
 
-    def choose(result: PerceptionResult) -> list[tuple[int, PushPlan]]:
+    def __init__(self, config: TraceConfig, picture_dir: Path | None, per_scene: int) -> None:
+        super().__init__(config, picture_dir)
+        self.per_scene = per_scene
+
+    def choose(self, result: PerceptionResult) -> list[tuple[int, PushPlan]]:
         pushes = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, PushPlan)]
-        return pushes[:pushes_per_scene]
+        return pushes[: self.per_scene]
 
-    def run_one(
-        cell: BenchCell, tier_key: str, k: int, plan: PushPlan, start: SceneStart, started: float
+    def run(
+        self,
+        cell: BenchCell,
+        tier_key: str,
+        k: int,
+        plan: PushPlan,
+        start: SceneStart,
+        started: float,
     ) -> tuple[PushRecord, np.ndarray | None]:
-        record, image1 = _push_once(cell, tier_key, k, plan, start, started, config)
+        record, image1 = _push_once(cell, tier_key, k, plan, start, started, self.config)
         log.info(
             "tier %s seed %d point %d: %s -> %s%%",
             tier_key,
@@ -328,16 +326,36 @@ def run_push_bench(
         )
         return record, image1
 
-    def picture(seed: int, k: int, plan: PushPlan, start: SceneStart, image1: np.ndarray) -> None:
-        assert out_dir is not None  # checked above: pictures need a folder
+    def picture(
+        self, seed: int, k: int, plan: PushPlan, start: SceneStart, image: np.ndarray
+    ) -> None:
+        assert self.picture_dir is not None
         write_picture(
-            out_dir / f"push_{seed}_{k}.png",
-            before_after_picture(start.image, image1, plan.path, start.result.cable_width_px),
+            self.picture_dir / f"push_{seed}_{k}.png",
+            before_after_picture(start.image, image, plan.path, start.result.cable_width_px),
         )
 
-    records = run_one_at_a_time(
-        tiers, scenes_per_tier, seed, config, choose, run_one, picture if pictures else None
-    )
+
+def run_push_bench(
+    tiers: Sequence[str],
+    scenes_per_tier: int,
+    pushes_per_scene: int,
+    seed: int,
+    config: TraceConfig,
+    out_dir: Path | None = None,
+    pictures: bool = False,
+    workers: int = 1,
+) -> tuple[list[PushRecord], list[dict[str, Any]]]:
+    """Run the bench (module docstring) with scenes in ``workers`` processes; the records and
+    the per-tier summary, also written to ``out_dir / "push_bench.json"`` when given (and with
+    ``pictures``, each planned push's picture there)."""
+    if pushes_per_scene < 1:
+        raise PushBenchError(f"--pushes must be at least 1, got {pushes_per_scene}")
+    if pictures and out_dir is None:
+        raise PushBenchError("pictures need an output folder")
+
+    primitive = _Pushes(config, out_dir if pictures else None, pushes_per_scene)
+    records = run_one_at_a_time(tiers, scenes_per_tier, seed, primitive, workers)
     rows = summarise(records, tiers)
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

@@ -137,7 +137,7 @@ def test_the_bench_refuses_no_dilations_and_pictures_without_a_folder():
 
 
 @pytest.mark.slow
-def test_a_dilation_in_a_generated_scene_spreads_its_cluster_and_repeats(tmp_path):
+def test_a_dilation_in_a_generated_scene_spreads_its_cluster_and_repeats_in_a_worker(tmp_path):
     from app.tree.tree_config import load_trace_config
 
     config = load_trace_config()
@@ -153,6 +153,6 @@ def test_a_dilation_in_a_generated_scene_spreads_its_cluster_and_repeats(tmp_pat
     assert r.clearance_after_widths is not None and r.free_share_after is not None
     assert r.clearance_after_widths > r.clearance_before_widths + 1.0
     assert r.free_share_after > r.free_share_before
-    again, _ = run_dilation_bench(["4"], 1, 1, 5, config)
+    again, _ = run_dilation_bench(["4"], 1, 1, 5, config, workers=2)  # in a worker process
     same = [{k: v for k, v in vars(x).items() if k != "wall_s"} for x in again]
     assert same == [{k: v for k, v in vars(x).items() if k != "wall_s"} for x in records]

@@ -148,6 +148,6 @@ def test_pushes_are_measured_from_the_same_start_and_the_same_seed_repeats_them(
     for r in records:
         assert r.completed and r.percent_after is not None and 0.0 <= r.percent_after <= 100.0
         assert r.moved_mm is not None and r.moved_mm[0] > 0.0  # the push moved cables near it
-    again, _ = run_push_bench(["3"], 1, 2, 5, config)
+    again, _ = run_push_bench(["3"], 1, 2, 5, config, workers=2)  # in a worker process
     same = [{k: v for k, v in vars(r).items() if k != "wall_s"} for r in again]
     assert same == [{k: v for k, v in vars(r).items() if k != "wall_s"} for r in records]
