@@ -7,7 +7,9 @@ The push bench (:mod:`app.tree.push_bench`) and the dilation bench
 (:func:`run_one_at_a_time`): a :class:`BenchCell` is the closed-loop bench's scene for a seed
 (no objects), laid out and settled again each time it is built, with the gated pybullet
 backend and the camera's table projection the skills plan with; :class:`SceneStart` is what
-the first image of it showed.
+the first image of it showed; a :class:`SinglePrimitive` says which plans a bench runs and
+how it measures one. Scenes can run in worker processes (``workers``), each its own pybullet
+world; the records come back in scene order.
 """
 
 from __future__ import annotations
