@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import multiprocessing
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -141,7 +142,7 @@ def run_and_observe(
     )
 
 
-class SinglePrimitive(Generic[Plan, Record]):
+class SinglePrimitive(ABC, Generic[Plan, Record]):
     """One bench's primitive: which plans of a scene's first result it runs, how it runs and
     measures one, and its picture. Subclasses are module-level (the bench's worker processes
     get them pickled) and hold the trace config and, for pictures, the output folder."""
@@ -150,20 +151,20 @@ class SinglePrimitive(Generic[Plan, Record]):
         self.config = config
         self.picture_dir = picture_dir
 
+    @abstractmethod
     def choose(self, result: PerceptionResult) -> list[tuple[int, Plan]]:
         """The (point index, plan) pairs to run, in order."""
-        raise NotImplementedError
 
+    @abstractmethod
     def run(
         self, cell: BenchCell, tier_key: str, k: int, plan: Plan, start: SceneStart, started: float
     ) -> tuple[Record, np.ndarray | None]:
         """Run ``plan`` in ``cell`` at the scene's ``start`` and measure it: its record and the
         image after it (None when the skill could not plan it). ``started``: wall clock."""
-        raise NotImplementedError
 
+    @abstractmethod
     def picture(self, seed: int, k: int, plan: Plan, start: SceneStart, image: np.ndarray) -> None:
         """Write the picture of one primitive that ran into ``picture_dir``."""
-        raise NotImplementedError
 
 
 def _scene_records(job: tuple[TrialSpec, SinglePrimitive]) -> list:
