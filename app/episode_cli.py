@@ -6,9 +6,13 @@ import argparse
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from app.cli_types import count_arg, output_folder, seed_arg
 from app.errors import TraceError
+
+if TYPE_CHECKING:
+    from app.tree.tree_config import TraceConfig
 
 logger = logging.getLogger("trace")
 
@@ -240,24 +244,26 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_bench_push(args: argparse.Namespace) -> int:
-    """Single pushes from the same start; push_bench.json and a table per tier."""
+def _single_primitive_setup(
+    args: argparse.Namespace, folder: str
+) -> tuple[list[str], TraceConfig, Path]:
+    """What both single-primitive benches read first: tiers, config and the output folder
+    (made before the first scene)."""
     from app.tree.episode_bench import parse_tiers
-    from app.tree.push_bench import push_bench_markdown, run_push_bench
     from app.tree.tree_config import load_trace_config
 
     tiers = parse_tiers(args.tiers)
     config = load_trace_config(args.config, args.robot_config, args.tree_config)
-    out = output_folder(args.out, REPO_ROOT / "runs" / "bench-push")  # before the first scene
+    return tiers, config, output_folder(args.out, REPO_ROOT / "runs" / folder)
+
+
+def cmd_bench_push(args: argparse.Namespace) -> int:
+    """Single pushes from the same start; push_bench.json and a table per tier."""
+    from app.tree.push_bench import push_bench_markdown, run_push_bench
+
+    tiers, config, out = _single_primitive_setup(args, "bench-push")
     _, rows = run_push_bench(
-        tiers,
-        args.scenes,
-        args.pushes,
-        args.seed,
-        config,
-        out,
-        pictures=args.pictures,
-        workers=args.workers,
+        tiers, args.scenes, args.pushes, args.seed, config, out, args.pictures, args.workers
     )
     sys.stdout.write(push_bench_markdown(rows))
     sys.stdout.write(
@@ -272,21 +278,10 @@ def cmd_bench_dilation(args: argparse.Namespace) -> int:
     """Single Cluster Dilations from the same start; dilation_bench.json and a table per
     tier."""
     from app.tree.dilation_bench import REACH_WIDTHS, dilation_bench_markdown, run_dilation_bench
-    from app.tree.episode_bench import parse_tiers
-    from app.tree.tree_config import load_trace_config
 
-    tiers = parse_tiers(args.tiers)
-    config = load_trace_config(args.config, args.robot_config, args.tree_config)
-    out = output_folder(args.out, REPO_ROOT / "runs" / "bench-dilation")  # before the first scene
+    tiers, config, out = _single_primitive_setup(args, "bench-dilation")
     _, rows = run_dilation_bench(
-        tiers,
-        args.scenes,
-        args.dilations,
-        args.seed,
-        config,
-        out,
-        pictures=args.pictures,
-        workers=args.workers,
+        tiers, args.scenes, args.dilations, args.seed, config, out, args.pictures, args.workers
     )
     sys.stdout.write(dilation_bench_markdown(rows))
     sys.stdout.write(
@@ -296,6 +291,26 @@ def cmd_bench_dilation(args: argparse.Namespace) -> int:
     )
     sys.stdout.write(f"wrote {out / 'dilation_bench.json'}\n")
     return 0
+
+
+def _add_single_primitive_options(
+    p: argparse.ArgumentParser, per_scene: str, default: int, json_name: str, picture_help: str
+) -> None:
+    """The options both single-primitive benches take; ``per_scene`` names the count of
+    primitives per scene (``pushes``, ``dilations``)."""
+    p.add_argument("--tiers", default="3,4", help="e.g. 3,4 or stress6")
+    p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
+    p.add_argument(
+        f"--{per_scene}",
+        type=count_arg,
+        default=default,
+        help=f"{per_scene} per scene (default {default})",
+    )
+    p.add_argument("--seed", type=seed_arg, default=0)
+    p.add_argument("--workers", type=count_arg, default=1, help="scenes run in parallel")
+    p.add_argument("--out", help=f"write {json_name} here (default: runs/{p.prog.split()[-1]})")
+    p.add_argument("--pictures", action="store_true", help=picture_help)
+    _add_config_options(p)
 
 
 def _add_baseline_option(p: argparse.ArgumentParser) -> None:
@@ -367,18 +382,13 @@ def add_episode_commands(sub) -> None:
         help="single Divergence Pushes from the same start, push by push: the change in percent "
         "correct, how far the two cables still lie side by side, displacements",
     )
-    p.add_argument("--tiers", default="3,4", help="e.g. 3,4 or stress6")
-    p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
-    p.add_argument("--pushes", type=count_arg, default=3, help="pushes per scene (default 3)")
-    p.add_argument("--seed", type=seed_arg, default=0)
-    p.add_argument("--workers", type=count_arg, default=1, help="scenes run in parallel")
-    p.add_argument("--out", help="write push_bench.json here (default: runs/bench-push)")
-    p.add_argument(
-        "--pictures",
-        action="store_true",
-        help="also write each push's picture: the image around it before and after, side by side",
+    _add_single_primitive_options(
+        p,
+        "pushes",
+        3,
+        "push_bench.json",
+        "also write each push's picture: the image around it before and after, side by side",
     )
-    _add_config_options(p)
     p.set_defaults(func=cmd_bench_push)
 
     p = sub.add_parser(
@@ -386,16 +396,11 @@ def add_episode_commands(sub) -> None:
         help="single Cluster Dilations from the same start, one by one: the clearance, free "
         "room and cables around p* before and after, the change in percent correct",
     )
-    p.add_argument("--tiers", default="3,4", help="e.g. 3,4 or stress6")
-    p.add_argument("--scenes", type=count_arg, default=3, help="scenes per tier (default 3)")
-    p.add_argument("--dilations", type=count_arg, default=2, help="dilations per scene (default 2)")
-    p.add_argument("--seed", type=seed_arg, default=0)
-    p.add_argument("--workers", type=count_arg, default=1, help="scenes run in parallel")
-    p.add_argument("--out", help="write dilation_bench.json here (default: runs/bench-dilation)")
-    p.add_argument(
-        "--pictures",
-        action="store_true",
-        help="also write each dilation's picture: the image around p* before and after",
+    _add_single_primitive_options(
+        p,
+        "dilations",
+        2,
+        "dilation_bench.json",
+        "also write each dilation's picture: the image around p* before and after",
     )
-    _add_config_options(p)
     p.set_defaults(func=cmd_bench_dilation)

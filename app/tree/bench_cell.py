@@ -14,13 +14,14 @@ world; the records come back in scene order.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import cv2
 import numpy as np
@@ -143,17 +144,23 @@ def run_and_observe(
 
 
 class SinglePrimitive(ABC, Generic[Plan, Record]):
-    """One bench's primitive: which plans of a scene's first result it runs, how it runs and
-    measures one, and its picture. Subclasses are module-level (the bench's worker processes
-    get them pickled) and hold the trace config and, for pictures, the output folder."""
+    """One bench's primitive: up to ``per_scene`` of a scene's first plans of ``plan_type``,
+    in the order perception reports them; how it runs and measures one, and its picture.
+    Subclasses are module-level (the bench's worker processes get them pickled) and hold the
+    trace config and, for pictures, the output folder."""
 
-    def __init__(self, config: TraceConfig, picture_dir: Path | None) -> None:
+    #: The kind of motion plan (of :attr:`PerceptionResult.plans`) this bench runs.
+    plan_type: type
+
+    def __init__(self, config: TraceConfig, picture_dir: Path | None, per_scene: int) -> None:
         self.config = config
         self.picture_dir = picture_dir
+        self.per_scene = per_scene
 
-    @abstractmethod
     def choose(self, result: PerceptionResult) -> list[tuple[int, Plan]]:
         """The (point index, plan) pairs to run, in order."""
+        plans = [(k, p) for k, p in enumerate(result.plans) if isinstance(p, self.plan_type)]
+        return plans[: self.per_scene]
 
     @abstractmethod
     def run(
@@ -225,6 +232,56 @@ def run_one_at_a_time(
                 records.extend(scene)
                 show_progress(n + 1, len(specs), "scenes")
     return records
+
+
+def mean_or_none(values: Sequence[float]) -> float | None:
+    """The mean, or None for no values."""
+    return float(np.mean(values)) if len(values) else None
+
+
+def tier_summary(
+    records: Sequence[Any], tier: str, change_points: float
+) -> tuple[list[Any], list[Any], dict[str, Any]]:
+    """What every single-primitive bench reports of one tier, from records with the fields
+    both benches' records have: the tier's records, those that ran (planned and scored after),
+    and the shared row: how many ran and completed; the change in percent correct (mean,
+    standard deviation, how many raised or lowered it by more than ``change_points``); the
+    share after which perception still reports a point there; crossings before and after;
+    mean displacements; wall seconds per primitive."""
+    mine = [r for r in records if r.tier == tier]
+    ran = [r for r in mine if r.planned and r.percent_after is not None]
+    delta = [r.percent_after - r.percent_before for r in ran]
+    moved = np.array([r.moved_mm for r in ran if r.moved_mm is not None]).reshape(-1, 3)
+    row = {
+        "planned": len(ran),
+        "completed": sum(r.completed for r in ran),
+        "change_mean": mean_or_none(delta),
+        "change_std": float(np.std(delta)) if delta else None,
+        "raised": sum(d > change_points for d in delta),
+        "lowered": sum(d < -change_points for d in delta),
+        "point_still_near": mean_or_none([float(bool(r.point_still_near)) for r in ran]),
+        "crossings_before": mean_or_none([r.crossings_before for r in ran]),
+        "crossings_after": mean_or_none(
+            [r.crossings_after for r in ran if r.crossings_after is not None]
+        ),
+        "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
+        "wall_s": mean_or_none([r.wall_s for r in mine]),
+    }
+    return mine, ran, row
+
+
+def write_bench_json(
+    path: Path,
+    header: dict[str, Any],
+    rows: Sequence[dict[str, Any]],
+    records_key: str,
+    records: Sequence[Any],
+) -> None:
+    """A bench's document: ``header`` (its arguments), the per-tier ``rows`` and every record
+    (dataclasses) under ``records_key``; the folder is made."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    doc = {**header, "tiers": list(rows), records_key: [asdict(r) for r in records]}
+    path.write_text(json.dumps(doc, indent=1))
 
 
 def before_after_picture(

@@ -29,11 +29,10 @@ rim of the measured disc drawn on both.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -52,8 +51,11 @@ from app.tree.bench_cell import (
     SinglePrimitive,
     before_after_picture,
     fmt,
+    mean_or_none,
     run_and_observe,
     run_one_at_a_time,
+    tier_summary,
+    write_bench_json,
     write_picture,
 )
 from app.tree.tree_config import TraceConfig
@@ -86,55 +88,54 @@ class DilationRecord:
     completed: bool
     message: str
     percent_before: float
-    percent_after: float | None
     clearance_before_widths: float
-    clearance_after_widths: float | None
     free_share_before: float
-    free_share_after: float | None
     cables_within_before: int
-    cables_within_after: int | None
-    point_still_near: bool | None
     crossings_before: int
-    crossings_after: int | None
-    moved_mm: tuple[float, float, float] | None  # within 3 cm of p*, 3-10 cm, beyond
     wall_s: float
+    # after the dilation (None when it was not planned)
+    percent_after: float | None = None
+    clearance_after_widths: float | None = None
+    free_share_after: float | None = None
+    cables_within_after: int | None = None
+    point_still_near: bool | None = None
+    crossings_after: int | None = None
+    moved_mm: tuple[float, float, float] | None = None  # within 3 cm of p*, 3-10 cm, beyond
 
 
-def _centreline_points(gt: SceneGroundTruth) -> list[np.ndarray]:
-    return [resample_polyline(c.path) for c in gt.cables if len(c.path)]
+class TrueCables:
+    """A scene's true centrelines, resampled once, for the measures at p*."""
 
+    def __init__(self, gt: SceneGroundTruth) -> None:
+        self.width_px = gt.cable_width_px
+        self.lines = [resample_polyline(c.path) for c in gt.cables if len(c.path)]
 
-def clearance_widths(gt: SceneGroundTruth, xy: Sequence[float]) -> float:
-    """Distance from ``xy`` to the nearest true centreline, in cable widths (inf: no cable)."""
-    lines = _centreline_points(gt)
-    if not lines:
-        return float("inf")
-    d = min(float(np.min(np.linalg.norm(p - np.asarray(xy, np.float64), axis=1))) for p in lines)
-    return d / gt.cable_width_px
+    def _nearest(self, xy: Sequence[float]) -> list[float]:
+        """Each cable's distance to ``xy`` (px)."""
+        centre = np.asarray(xy, np.float64)
+        return [float(np.min(np.linalg.norm(p - centre, axis=1))) for p in self.lines]
 
+    def clearance_widths(self, xy: Sequence[float]) -> float:
+        """Distance from ``xy`` to the nearest centreline, in cable widths (inf: no cable)."""
+        return min(self._nearest(xy), default=float("inf")) / self.width_px
 
-def free_share(gt: SceneGroundTruth, xy: Sequence[float], radius_widths: float) -> float:
-    """The share of the disc of ``radius_widths`` cable widths around ``xy`` that lies farther
-    than one width from every true centreline (on a one-pixel grid)."""
-    w = gt.cable_width_px
-    r = radius_widths * w
-    n = int(np.ceil(r))
-    grid = np.mgrid[-n : n + 1, -n : n + 1].reshape(2, -1).T.astype(np.float64)
-    disc = grid[np.hypot(grid[:, 0], grid[:, 1]) <= r] + np.asarray(xy, np.float64)
-    lines = _centreline_points(gt)
-    if not lines:
-        return 1.0
-    distance, _ = cKDTree(np.vstack(lines)).query(disc)
-    return float(np.count_nonzero(distance > w)) / len(disc)
+    def free_share(self, xy: Sequence[float], radius_widths: float) -> float:
+        """The share of the disc of ``radius_widths`` cable widths around ``xy`` that lies
+        farther than one width from every centreline (on a one-pixel grid)."""
+        if not self.lines:
+            return 1.0
+        w = self.width_px
+        r = radius_widths * w
+        n = int(np.ceil(r))
+        grid = np.mgrid[-n : n + 1, -n : n + 1].reshape(2, -1).T.astype(np.float64)
+        disc = grid[np.hypot(grid[:, 0], grid[:, 1]) <= r] + np.asarray(xy, np.float64)
+        distance, _ = cKDTree(np.vstack(self.lines)).query(disc)
+        return float(np.count_nonzero(distance > w)) / len(disc)
 
-
-def cables_within(gt: SceneGroundTruth, xy: Sequence[float], radius_widths: float) -> int:
-    """How many distinct true cables pass within ``radius_widths`` widths of ``xy``."""
-    r = radius_widths * gt.cable_width_px
-    centre = np.asarray(xy, np.float64)
-    return sum(
-        1 for p in _centreline_points(gt) if float(np.min(np.linalg.norm(p - centre, axis=1))) <= r
-    )
+    def cables_within(self, xy: Sequence[float], radius_widths: float) -> int:
+        """How many distinct cables pass within ``radius_widths`` widths of ``xy``."""
+        r = radius_widths * self.width_px
+        return sum(d <= r for d in self._nearest(xy))
 
 
 def reach_circle(xy: Sequence[float], gt: SceneGroundTruth) -> np.ndarray:
@@ -152,10 +153,6 @@ def cluster_still_near(result: PerceptionResult, xy: Sequence[float]) -> bool:
         d.kind is DivergenceKind.CLUSTER and np.hypot(d.xy[0] - xy[0], d.xy[1] - xy[1]) <= reach
         for d in result.divergence_points
     )
-
-
-def _mean(values: Sequence[float]) -> float | None:
-    return float(np.mean(values)) if len(values) else None
 
 
 def _clearance_change(r: DilationRecord) -> float:
@@ -177,13 +174,10 @@ def summarise(
     a cluster point is still near; mean displacements; wall seconds per dilation."""
     rows = []
     for tier in tiers:
-        mine = [r for r in records if r.tier == tier]
-        ran = [r for r in mine if r.planned and r.percent_after is not None]
-        delta = [r.percent_after - r.percent_before for r in ran]  # type: ignore[operator]
-        moved = np.array([r.moved_mm for r in ran if r.moved_mm is not None]).reshape(-1, 3)
+        mine, ran, shared = tier_summary(records, tier, CHANGE_POINTS)
 
         def after(name: str, ran: Sequence[DilationRecord] = ran) -> float | None:
-            return _mean([v for r in ran if (v := getattr(r, name)) is not None])
+            return mean_or_none([v for r in ran if (v := getattr(r, name)) is not None])
 
         rows.append(
             {
@@ -191,25 +185,15 @@ def summarise(
                 "scenes": scenes_per_tier,
                 "scenes_with_dilations": len({r.seed for r in mine}),
                 "dilations": len(mine),
-                "planned": len(ran),
-                "completed": sum(r.completed for r in ran),
-                "change_mean": _mean(delta),
-                "change_std": float(np.std(delta)) if delta else None,
-                "raised": sum(d > CHANGE_POINTS for d in delta),
-                "lowered": sum(d < -CHANGE_POINTS for d in delta),
+                **shared,
                 "clearer": sum(_clearance_change(r) > 0 for r in ran),
                 "less_clear": sum(_clearance_change(r) < 0 for r in ran),
-                "clearance_before": _mean([r.clearance_before_widths for r in ran]),
+                "clearance_before": mean_or_none([r.clearance_before_widths for r in ran]),
                 "clearance_after": after("clearance_after_widths"),
-                "free_share_before": _mean([r.free_share_before for r in ran]),
+                "free_share_before": mean_or_none([r.free_share_before for r in ran]),
                 "free_share_after": after("free_share_after"),
-                "cables_within_before": _mean([r.cables_within_before for r in ran]),
+                "cables_within_before": mean_or_none([r.cables_within_before for r in ran]),
                 "cables_within_after": after("cables_within_after"),
-                "point_still_near": _mean([float(bool(r.point_still_near)) for r in ran]),
-                "crossings_before": _mean([r.crossings_before for r in ran]),
-                "crossings_after": after("crossings_after"),
-                "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
-                "wall_s": _mean([r.wall_s for r in mine]),
             }
         )
     return rows
@@ -259,76 +243,10 @@ def dilation_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _dilate_once(
-    cell: BenchCell,
-    tier_key: str,
-    k: int,
-    plan: DilationPlan,
-    start: SceneStart,
-    started: float,
-    config: TraceConfig,
-) -> tuple[DilationRecord, np.ndarray | None]:
-    """Dilate ``plan`` in ``cell`` (at the scene's ``start``) and measure it at p*. Also the
-    image after the dilation (None: not planned)."""
-    from skills.cluster_dilation import ClusterDilation
-
-    gt0, percent0 = start.truth, start.percent
-    xy = plan.point_xy
-    common = dict(
-        tier=tier_key,
-        seed=cell.seed,
-        point=k,
-        xy=xy,
-        percent_before=percent0,
-        clearance_before_widths=clearance_widths(gt0, xy),
-        free_share_before=free_share(gt0, xy, REACH_WIDTHS),
-        cables_within_before=cables_within(gt0, xy, REACH_WIDTHS),
-        crossings_before=gt0.crossings,
-    )
-    skill = ClusterDilation(cell.kin, config.robot).plan(plan, cell.projection)
-    if not skill.ok:
-        return DilationRecord(
-            **common,
-            planned=False,
-            completed=False,
-            message=skill.outcome.message,
-            percent_after=None,
-            clearance_after_widths=None,
-            free_share_after=None,
-            cables_within_after=None,
-            point_still_near=None,
-            crossings_after=None,
-            moved_mm=None,
-            wall_s=time.perf_counter() - started,
-        ), None
-    after = run_and_observe(cell, skill, np.array([xy, xy]), config)
-    return DilationRecord(
-        **common,
-        planned=True,
-        completed=after.ok,
-        message=after.message,
-        percent_after=after.percent,
-        clearance_after_widths=clearance_widths(after.truth, xy),
-        free_share_after=free_share(after.truth, xy, REACH_WIDTHS),
-        cables_within_after=cables_within(after.truth, xy, REACH_WIDTHS),
-        point_still_near=cluster_still_near(after.result, plan.center_xy),
-        crossings_after=after.truth.crossings,
-        moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
-        wall_s=time.perf_counter() - started,
-    ), after.image
-
-
 class _Dilations(SinglePrimitive[DilationPlan, DilationRecord]):
-    """The dilation bench's primitive: up to ``per_scene`` of a scene's dilation plans, in
-    the order perception reports them."""
+    """The dilation bench's primitive: a scene's dilation plans."""
 
-    def __init__(self, config: TraceConfig, picture_dir: Path | None, per_scene: int) -> None:
-        super().__init__(config, picture_dir)
-        self.per_scene = per_scene
-
-    def choose(self, result: PerceptionResult) -> list[tuple[int, DilationPlan]]:
-        plans = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, DilationPlan)]
-        return plans[: self.per_scene]
+    plan_type = DilationPlan
 
     def run(
         self,
@@ -339,16 +257,65 @@ class _Dilations(SinglePrimitive[DilationPlan, DilationRecord]):
         start: SceneStart,
         started: float,
     ) -> tuple[DilationRecord, np.ndarray | None]:
-        record, image1 = _dilate_once(cell, tier_key, k, plan, start, started, self.config)
+        """Dilate ``plan`` in ``cell`` (at the scene's ``start``) and measure it at p*. Also
+        the image after the dilation (None: not planned)."""
+        from skills.cluster_dilation import ClusterDilation
+
+        gt0, percent0 = start.truth, start.percent
+        xy = plan.point_xy
+        before = TrueCables(gt0)
+        common = dict(
+            tier=tier_key,
+            seed=cell.seed,
+            point=k,
+            xy=xy,
+            percent_before=percent0,
+            clearance_before_widths=before.clearance_widths(xy),
+            free_share_before=before.free_share(xy, REACH_WIDTHS),
+            cables_within_before=before.cables_within(xy, REACH_WIDTHS),
+            crossings_before=gt0.crossings,
+        )
+        skill = ClusterDilation(cell.kin, self.config.robot).plan(plan, cell.projection)
+        if not skill.ok:
+            log.info(
+                "tier %s seed %d point %d: not planned (%s)",
+                tier_key,
+                cell.seed,
+                k,
+                skill.outcome.message,
+            )
+            return DilationRecord(
+                **common,
+                planned=False,
+                completed=False,
+                message=skill.outcome.message,
+                wall_s=time.perf_counter() - started,
+            ), None
+        after = run_and_observe(cell, skill, np.array([xy, xy]), self.config)
+        cables_after = TrueCables(after.truth)
+        clearance_after = cables_after.clearance_widths(xy)
         log.info(
-            "tier %s seed %d point %d: clearance %.1f -> %s widths",
+            "tier %s seed %d point %d: clearance %.1f -> %.1f widths",
             tier_key,
             cell.seed,
             k,
-            record.clearance_before_widths,
-            fmt(record.clearance_after_widths),
+            common["clearance_before_widths"],
+            clearance_after,
         )
-        return record, image1
+        return DilationRecord(
+            **common,
+            planned=True,
+            completed=after.ok,
+            message=after.message,
+            percent_after=after.percent,
+            clearance_after_widths=clearance_after,
+            free_share_after=cables_after.free_share(xy, REACH_WIDTHS),
+            cables_within_after=cables_after.cables_within(xy, REACH_WIDTHS),
+            point_still_near=cluster_still_near(after.result, plan.center_xy),
+            crossings_after=after.truth.crossings,
+            moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
+            wall_s=time.perf_counter() - started,
+        ), after.image
 
     def picture(
         self, seed: int, k: int, plan: DilationPlan, start: SceneStart, image: np.ndarray
@@ -383,12 +350,10 @@ def run_dilation_bench(
     records = run_one_at_a_time(tiers, scenes_per_tier, seed, primitive, workers)
     rows = summarise(records, tiers, scenes_per_tier)
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        doc = {
+        header = {
             "seed": seed,
             "scenes_per_tier": scenes_per_tier,
             "dilations_per_scene": dilations_per_scene,
         }
-        doc |= {"tiers": rows, "dilations": [asdict(r) for r in records]}
-        (out_dir / "dilation_bench.json").write_text(json.dumps(doc, indent=1))
+        write_bench_json(out_dir / "dilation_bench.json", header, rows, "dilations", records)
     return records, rows

@@ -34,11 +34,10 @@ around the push before and after it, side by side, the push's path drawn on both
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -56,8 +55,11 @@ from app.tree.bench_cell import (
     SinglePrimitive,
     before_after_picture,
     fmt,
+    mean_or_none,
     run_and_observe,
     run_one_at_a_time,
+    tier_summary,
+    write_bench_json,
     write_picture,
 )
 from app.tree.tree_config import TraceConfig
@@ -91,16 +93,17 @@ class PushRecord:
     completed: bool
     message: str
     percent_before: float
-    percent_after: float | None
     side_by_side_before_widths: float
-    side_by_side_after_widths: float | None
-    point_still_near: bool | None
     crossings_before: int
-    crossings_after: int | None
     tangential_before: int
-    tangential_after: int | None
-    moved_mm: tuple[float, float, float] | None  # within 3 cm of the path, 3-10 cm, beyond
     wall_s: float
+    # after the push (None when it was not planned)
+    percent_after: float | None = None
+    side_by_side_after_widths: float | None = None
+    point_still_near: bool | None = None
+    crossings_after: int | None = None
+    tangential_after: int | None = None
+    moved_mm: tuple[float, float, float] | None = None  # within 3 cm of the path, 3-10 cm, beyond
 
 
 def _distance_to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
@@ -151,47 +154,28 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
     (mean, standard deviation, and how many pushes raised or lowered it by more than
     ``CHANGE_POINTS``); side-by-side length before and after; the share of pushes after which
     a point is still near; the scene's crossings and tangential crossings before and after;
-    mean displacements; wall seconds per push."""
+    mean displacements; wall seconds per push (:func:`app.tree.bench_cell.tier_summary`)."""
     rows = []
     for tier in tiers:
-        mine = [r for r in records if r.tier == tier]
-        ran = [r for r in mine if r.planned and r.percent_after is not None]
-        delta = [r.percent_after - r.percent_before for r in ran]  # type: ignore[operator]
-        moved = np.array([r.moved_mm for r in ran if r.moved_mm is not None]).reshape(-1, 3)
-
-        def mean(values: Sequence[float]) -> float | None:
-            return float(np.mean(values)) if len(values) else None
-
+        mine, ran, shared = tier_summary(records, tier, CHANGE_POINTS)
         rows.append(
             {
                 "tier": tier,
                 "scenes": len({r.seed for r in mine}),
                 "pushes": len(mine),
-                "planned": len(ran),
-                "completed": sum(r.completed for r in ran),
-                "change_mean": mean(delta),
-                "change_std": float(np.std(delta)) if delta else None,
-                "raised": sum(d > CHANGE_POINTS for d in delta),
-                "lowered": sum(d < -CHANGE_POINTS for d in delta),
-                "side_by_side_before": mean([r.side_by_side_before_widths for r in ran]),
-                "side_by_side_after": mean(
+                **shared,
+                "side_by_side_before": mean_or_none([r.side_by_side_before_widths for r in ran]),
+                "side_by_side_after": mean_or_none(
                     [
                         r.side_by_side_after_widths
                         for r in ran
                         if r.side_by_side_after_widths is not None
                     ]
                 ),
-                "point_still_near": mean([float(bool(r.point_still_near)) for r in ran]),
-                "crossings_before": mean([r.crossings_before for r in ran]),
-                "crossings_after": mean(
-                    [r.crossings_after for r in ran if r.crossings_after is not None]
-                ),
-                "tangential_before": mean([r.tangential_before for r in ran]),
-                "tangential_after": mean(
+                "tangential_before": mean_or_none([r.tangential_before for r in ran]),
+                "tangential_after": mean_or_none(
                     [r.tangential_after for r in ran if r.tangential_after is not None]
                 ),
-                "moved_mm": [float(v) for v in moved.mean(axis=0)] if len(moved) else None,
-                "wall_s": mean([r.wall_s for r in mine]),
             }
         )
     return rows
@@ -237,74 +221,10 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _push_once(
-    cell: BenchCell,
-    tier_key: str,
-    k: int,
-    plan: PushPlan,
-    start: SceneStart,
-    started: float,
-    config: TraceConfig,
-) -> tuple[PushRecord, np.ndarray | None]:
-    """Push ``plan`` in ``cell`` (at the scene's ``start``) and measure it. Also the image
-    after the push (None: not planned)."""
-    from skills.divergence_push import DivergencePush
-
-    gt0, percent0 = start.truth, start.percent
-    path = np.asarray(plan.path, np.float64)
-    pair = nearest_two_cables(gt0, plan.through_xy)
-    common = dict(
-        tier=tier_key,
-        seed=cell.seed,
-        point=k,
-        xy=plan.through_xy,
-        percent_before=percent0,
-        side_by_side_before_widths=side_by_side_widths(gt0, pair, path) if pair else 0.0,
-        crossings_before=gt0.crossings,
-        tangential_before=gt0.tangential_crossings,
-    )
-    skill = DivergencePush(cell.kin, config.robot).plan(plan, cell.projection)
-    if not skill.ok:
-        return PushRecord(
-            **common,
-            planned=False,
-            completed=False,
-            message=skill.outcome.message,
-            percent_after=None,
-            side_by_side_after_widths=None,
-            point_still_near=None,
-            crossings_after=None,
-            tangential_after=None,
-            moved_mm=None,
-            wall_s=time.perf_counter() - started,
-        ), None
-    after = run_and_observe(cell, skill, path, config)
-    return PushRecord(
-        **common,
-        planned=True,
-        completed=after.ok,
-        message=after.message,
-        percent_after=after.percent,
-        side_by_side_after_widths=side_by_side_widths(after.truth, pair, path) if pair else 0.0,
-        point_still_near=point_still_near(after.result, path),
-        crossings_after=after.truth.crossings,
-        tangential_after=after.truth.tangential_crossings,
-        moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
-        wall_s=time.perf_counter() - started,
-    ), after.image
-
-
 class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
-    """The push bench's primitive: up to ``per_scene`` of a scene's push plans, in the order
-    perception reports them."""
+    """The push bench's primitive: a scene's push plans."""
 
-    def __init__(self, config: TraceConfig, picture_dir: Path | None, per_scene: int) -> None:
-        super().__init__(config, picture_dir)
-        self.per_scene = per_scene
-
-    def choose(self, result: PerceptionResult) -> list[tuple[int, PushPlan]]:
-        pushes = [(k, plan) for k, plan in enumerate(result.plans) if isinstance(plan, PushPlan)]
-        return pushes[: self.per_scene]
+    plan_type = PushPlan
 
     def run(
         self,
@@ -315,16 +235,61 @@ class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
         start: SceneStart,
         started: float,
     ) -> tuple[PushRecord, np.ndarray | None]:
-        record, image1 = _push_once(cell, tier_key, k, plan, start, started, self.config)
+        """Push ``plan`` in ``cell`` (at the scene's ``start``) and measure it. Also the image
+        after the push (None: not planned)."""
+        from skills.divergence_push import DivergencePush
+
+        gt0, percent0 = start.truth, start.percent
+        path = np.asarray(plan.path, np.float64)
+        pair = nearest_two_cables(gt0, plan.through_xy)
+        common = dict(
+            tier=tier_key,
+            seed=cell.seed,
+            point=k,
+            xy=plan.through_xy,
+            percent_before=percent0,
+            side_by_side_before_widths=side_by_side_widths(gt0, pair, path) if pair else 0.0,
+            crossings_before=gt0.crossings,
+            tangential_before=gt0.tangential_crossings,
+        )
+        skill = DivergencePush(cell.kin, self.config.robot).plan(plan, cell.projection)
+        if not skill.ok:
+            log.info(
+                "tier %s seed %d point %d: not planned (%s)",
+                tier_key,
+                cell.seed,
+                k,
+                skill.outcome.message,
+            )
+            return PushRecord(
+                **common,
+                planned=False,
+                completed=False,
+                message=skill.outcome.message,
+                wall_s=time.perf_counter() - started,
+            ), None
+        after = run_and_observe(cell, skill, path, self.config)
         log.info(
-            "tier %s seed %d point %d: %s -> %s%%",
+            "tier %s seed %d point %d: %.1f -> %.1f%%",
             tier_key,
             cell.seed,
             k,
-            f"{record.percent_before:.1f}",
-            fmt(record.percent_after),
+            percent0,
+            after.percent,
         )
-        return record, image1
+        return PushRecord(
+            **common,
+            planned=True,
+            completed=after.ok,
+            message=after.message,
+            percent_after=after.percent,
+            side_by_side_after_widths=side_by_side_widths(after.truth, pair, path) if pair else 0.0,
+            point_still_near=point_still_near(after.result, path),
+            crossings_after=after.truth.crossings,
+            tangential_after=after.truth.tangential_crossings,
+            moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
+            wall_s=time.perf_counter() - started,
+        ), after.image
 
     def picture(
         self, seed: int, k: int, plan: PushPlan, start: SceneStart, image: np.ndarray
@@ -358,12 +323,10 @@ def run_push_bench(
     records = run_one_at_a_time(tiers, scenes_per_tier, seed, primitive, workers)
     rows = summarise(records, tiers)
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        doc = {
+        header = {
             "seed": seed,
             "scenes_per_tier": scenes_per_tier,
             "pushes_per_scene": pushes_per_scene,
         }
-        doc |= {"tiers": rows, "pushes": [asdict(r) for r in records]}
-        (out_dir / "push_bench.json").write_text(json.dumps(doc, indent=1))
+        write_bench_json(out_dir / "push_bench.json", header, rows, "pushes", records)
     return records, rows

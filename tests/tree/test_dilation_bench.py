@@ -13,11 +13,9 @@ from app.tree.dilation_bench import (
     REACH_WIDTHS,
     DilationBenchError,
     DilationRecord,
-    cables_within,
-    clearance_widths,
+    TrueCables,
     cluster_still_near,
     dilation_bench_markdown,
-    free_share,
     reach_circle,
     run_dilation_bench,
     summarise,
@@ -33,30 +31,32 @@ def _horizontal(y: float) -> np.ndarray:
 
 def test_the_clearance_is_the_distance_to_the_nearest_cable_in_widths():
     gt = truth_of_paths([_horizontal(300.0), _horizontal(340.0)], W, (1000, 600))
-    assert clearance_widths(gt, (450.0, 310.0)) == pytest.approx(10.0 / W, abs=0.02)
-    assert clearance_widths(gt, (450.0, 320.0)) == pytest.approx(20.0 / W, abs=0.02)
-    assert clearance_widths(gt, (450.0, 100.0)) == pytest.approx(200.0 / W, abs=0.02)
+    assert TrueCables(gt).clearance_widths((450.0, 310.0)) == pytest.approx(10.0 / W, abs=0.02)
+    assert TrueCables(gt).clearance_widths((450.0, 320.0)) == pytest.approx(20.0 / W, abs=0.02)
+    assert TrueCables(gt).clearance_widths((450.0, 100.0)) == pytest.approx(200.0 / W, abs=0.02)
 
 
 def test_the_free_share_leaves_out_a_band_one_width_either_side_of_each_cable():
     gt = truth_of_paths([_horizontal(300.0)], W, (1000, 600))
-    assert free_share(gt, (450.0, 100.0), REACH_WIDTHS) == 1.0  # far from the cable
+    assert TrueCables(gt).free_share((450.0, 100.0), REACH_WIDTHS) == 1.0  # far from the cable
     # Through the centre of the disc: the band |y| <= w, 2w wide across a disc of radius 8w.
     r = REACH_WIDTHS
     band = 2.0 * (np.sqrt(r * r - 1.0) + r * r * np.arcsin(1.0 / r))  # in w^2
     expected = 1.0 - band / (np.pi * r * r)
-    assert free_share(gt, (450.0, 300.0), REACH_WIDTHS) == pytest.approx(expected, abs=0.02)
+    assert TrueCables(gt).free_share((450.0, 300.0), REACH_WIDTHS) == pytest.approx(
+        expected, abs=0.02
+    )
     # A second cable through the disc takes a second band.
     two = truth_of_paths([_horizontal(300.0), _horizontal(300.0 + 4 * W)], W, (1000, 600))
-    assert free_share(two, (450.0, 300.0), REACH_WIDTHS) < expected - 0.1
+    assert TrueCables(two).free_share((450.0, 300.0), REACH_WIDTHS) < expected - 0.1
 
 
 def test_the_cables_within_reach_are_those_that_pass_through_the_disc():
     gt = truth_of_paths(
         [_horizontal(300.0 + k * W) for k in (2.0, 6.0, 7.9, 10.0, -3.0)], W, (1000, 600)
     )
-    assert cables_within(gt, (450.0, 300.0), REACH_WIDTHS) == 4
-    assert cables_within(gt, (450.0, 300.0), 2.5) == 1
+    assert TrueCables(gt).cables_within((450.0, 300.0), REACH_WIDTHS) == 4
+    assert TrueCables(gt).cables_within((450.0, 300.0), 2.5) == 1
 
 
 def test_the_reach_circle_is_the_rim_of_the_measured_disc():
