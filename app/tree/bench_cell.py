@@ -15,6 +15,7 @@ world; the records come back in scene order.
 from __future__ import annotations
 
 import json
+import logging
 import multiprocessing
 import time
 from abc import ABC, abstractmethod
@@ -38,6 +39,8 @@ if TYPE_CHECKING:
     from app.sim.camera import Camera
     from app.sim.cell_config import CellConfig
     from skills.sequence import SkillPlan
+
+log = logging.getLogger(__name__)
 
 Plan = TypeVar("Plan")
 Record = TypeVar("Record")
@@ -197,7 +200,15 @@ def _scene_records(job: tuple[TrialSpec, SinglePrimitive]) -> list:
                 cell.close()
                 cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
             record, image1 = primitive.run(cell, spec.tier_key, k, plan, start, started)
-            if primitive.picture_dir is not None and image1 is not None:
+            if image1 is None:
+                log.info(
+                    "tier %s seed %d point %d: not planned (%s)",
+                    spec.tier_key,
+                    spec.seed,
+                    k,
+                    record.message,
+                )
+            elif primitive.picture_dir is not None:
                 primitive.picture(spec.seed, k, plan, start, image1)
             records.append(record)
     finally:

@@ -277,13 +277,6 @@ class _Dilations(SinglePrimitive[DilationPlan, DilationRecord]):
         )
         skill = ClusterDilation(cell.kin, self.config.robot).plan(plan, cell.projection)
         if not skill.ok:
-            log.info(
-                "tier %s seed %d point %d: not planned (%s)",
-                tier_key,
-                cell.seed,
-                k,
-                skill.outcome.message,
-            )
             return DilationRecord(
                 **common,
                 planned=False,

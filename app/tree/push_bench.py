@@ -254,13 +254,6 @@ class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
         )
         skill = DivergencePush(cell.kin, self.config.robot).plan(plan, cell.projection)
         if not skill.ok:
-            log.info(
-                "tier %s seed %d point %d: not planned (%s)",
-                tier_key,
-                cell.seed,
-                k,
-                skill.outcome.message,
-            )
             return PushRecord(
                 **common,
                 planned=False,
