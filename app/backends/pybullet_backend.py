@@ -39,7 +39,9 @@ pybullet's position motors, so the arms push cables and carry objects through co
   :func:`app.sim.scene_render.render` and resets the joints (positions and velocities) back,
   without a physics step in between, so that the world's dynamics never see the parked arms.
   Callers need not move the arms out of view first, and the skills' home posture stays in
-  the workspace where the gate wants it.
+  the workspace where the gate wants it. pybullet's part of the picture (all but the cables)
+  is kept from one capture to the next while nothing it draws has moved
+  (:class:`app.sim.scene_render.SceneLayerCache`).
 
 The factory builds it as ``make_backend("pybullet", kin=..., cfg=..., world=..., camera=...)``;
 :mod:`app.backends.sim_bench` measures its speed.
@@ -72,7 +74,7 @@ from app.robot.robot_config import ARM_SUFFIXES, RobotConfig
 from app.robot.trajectory import BimanualMotion, JointTrajectory
 from app.sim.camera import Camera
 from app.sim.pybullet_quiet import p
-from app.sim.scene_render import render
+from app.sim.scene_render import SceneLayerCache, render
 from app.sim.world import SimWorld
 
 log = logging.getLogger(__name__)
@@ -135,6 +137,8 @@ class PybulletBackend(RobotBackend):
         self.grip_force_n = grip_force_n
         self.textured = textured
         self._rng = np.random.default_rng(render_seed)
+        #: pybullet's part of the pictures, kept while nothing it draws moves
+        self._layers = SceneLayerCache()
         self._body = world.robot
         self._client = world.client
         self._dt = world.cell.simulation.timestep_s
@@ -516,7 +520,9 @@ class PybulletBackend(RobotBackend):
             for arm in ARMS:
                 for j, v in zip(self._arm_idx[arm], self._park[arm], strict=True):
                     p.resetJointState(self._body, j, float(v), 0.0, physicsClientId=c)
-            return render(self.world, self.camera, self._rng, textured=self.textured)
+            return render(
+                self.world, self.camera, self._rng, textured=self.textured, cache=self._layers
+            )
         finally:
             for arm, (q, qd) in saved.items():
                 for j, v, w in zip(self._arm_idx[arm], q, qd, strict=True):

@@ -2,7 +2,9 @@
 closed-loop episode step by step.
 
 It holds everything it shows: images are embedded as base64 data URIs (downscaled to at most
-``MAX_WIDTH_PX`` wide; a PNG that would still be over ``MAX_PNG_BYTES`` is embedded as a JPEG),
+``MAX_WIDTH_PX`` wide; a PNG that would still be over ``MAX_PNG_BYTES`` at zlib's fastest
+level is embedded as a JPEG: a rendered scene's sensor noise keeps it at several times that at
+any level, and the slow levels took 0.3 s an image to find so),
 the CSS is inline, and there are no scripts and no links outside the page (click an image to
 enlarge it: CSS only). All text from the episode is HTML-escaped.
 
@@ -109,7 +111,7 @@ def _image_data_uri(path: Path, what: str) -> tuple[str, int, int]:
     data = b""
     mime = "image/jpeg"
     if not is_jpeg:
-        ok, buf = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 6])
+        ok, buf = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 1])
         if ok and buf.size <= MAX_PNG_BYTES:
             data, mime = buf.tobytes(), "image/png"
     if not data:

@@ -9,12 +9,18 @@ and depth-tested against the buffer, so objects and hubs lying over a cable hide
 upper cable wins at a crossing. The spline is split into short pieces, each depth-tested on
 its own, so that a cable crossing itself is drawn right too. Optional table texture
 ("background clutter") and sensor noise come from the generator passed in.
+
+pybullet's part of the picture does not depend on the cables (they have no visual shape), so
+a :class:`SceneLayerCache` passed to :func:`render` keeps it, with the table's texture, and
+draws only the cables and the noise anew while nothing pybullet draws has moved: the frames
+of an episode whose objects lie still cost a third of a full render.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -59,6 +65,78 @@ def _scene(world: SimWorld, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.
     rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (*shape, 4))[..., :3].astype(np.float32)
     z = camera.linear_depth(np.reshape(np.asarray(depth, dtype=np.float32), shape))
     return rgb, z.astype(np.float32), np.reshape(np.asarray(seg), shape)
+
+
+def _drawn_state(world: SimWorld) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+    """What pybullet draws, as (body ids, positions (n, 3), orientations and joint angles):
+    every body but the cable links, with its base pose and its joints' positions."""
+    c = world.client
+    links = {b for cab in world.cables for b in cab.links}
+    ids = tuple(
+        b
+        for b in (
+            p.getBodyUniqueId(k, physicsClientId=c)
+            for k in range(p.getNumBodies(physicsClientId=c))
+        )
+        if b not in links
+    )
+    pos: list[tuple[float, ...]] = []
+    rest: list[float] = []
+    for b in ids:
+        xyz, orn = p.getBasePositionAndOrientation(b, physicsClientId=c)
+        pos.append(xyz)
+        rest.extend(orn)
+        n = p.getNumJoints(b, physicsClientId=c)
+        if n:
+            rest.extend(s[0] for s in p.getJointStates(b, range(n), physicsClientId=c))
+    return ids, np.array(pos, np.float64).reshape(-1, 3), np.array(rest, np.float64)
+
+
+@dataclass
+class SceneLayerCache:
+    """pybullet's picture of one world through one camera (RGB, metric depth, segmentation),
+    reused while every body it draws lies within ``tolerance_m`` of where it was drawn and
+    turned by less than ``tolerance_rad`` (quaternion components and joint angles), and the
+    table's texture, drawn once per world: a table does not change between frames."""
+
+    tolerance_m: float = 1e-4
+    tolerance_rad: float = 1e-4
+    hits: int = 0
+    misses: int = 0
+    _state: tuple[tuple[int, ...], np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    _layer: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    _key: tuple[int, int, int] | None = field(default=None, repr=False)
+    texture: np.ndarray | None = field(default=None, repr=False)
+
+    def scene(self, world: SimWorld, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`_scene`'s (RGB, depth, segmentation), from the cache when nothing drawn moved;
+        copies the caller may draw on (the cables go into the RGB and the depth)."""
+        key = (world.client, camera.width, camera.height)
+        state = _drawn_state(world)
+        if self._unchanged(key, state):
+            self.hits += 1
+        else:
+            self.misses += 1
+            if key != self._key:
+                self.texture = None  # another world or camera: its own table
+            self._layer, self._state, self._key = _scene(world, camera), state, key
+        assert self._layer is not None
+        rgb, depth, seg = self._layer
+        return rgb.copy(), depth.copy(), seg
+
+    def _unchanged(
+        self, key: tuple[int, int, int], state: tuple[tuple[int, ...], np.ndarray, np.ndarray]
+    ) -> bool:
+        if self._state is None or key != self._key:
+            return False
+        ids, pos, rest = state
+        old_ids, old_pos, old_rest = self._state
+        return (
+            ids == old_ids
+            and rest.shape == old_rest.shape
+            and float(np.abs(pos - old_pos).max(initial=0.0)) <= self.tolerance_m
+            and float(np.abs(rest - old_rest).max(initial=0.0)) <= self.tolerance_rad
+        )
 
 
 def _texture(rng: np.random.Generator, shape: tuple[int, int], sigma_px: float) -> np.ndarray:
@@ -149,20 +227,29 @@ def draw_cables(out: np.ndarray, zbuf: np.ndarray, world: SimWorld, camera: Came
 
 
 def render(
-    world: SimWorld, camera: Camera, rng: np.random.Generator, textured: bool = False
+    world: SimWorld,
+    camera: Camera,
+    rng: np.random.Generator,
+    textured: bool = False,
+    cache: SceneLayerCache | None = None,
 ) -> np.ndarray:
     """The camera's RGB uint8 image (H x W x 3) of the world, cables drawn as smooth tubes.
 
     ``textured``: the table gets a blotchy texture (background clutter). The robot, if any,
-    must already be out of the camera's view.
+    must already be out of the camera's view. ``cache``: keeps pybullet's part of the picture
+    and the texture between calls (the frames of one world through one camera).
     """
     t0 = time.perf_counter()
-    out, zbuf, seg = _scene(world, camera)
+    out, zbuf, seg = _scene(world, camera) if cache is None else cache.scene(world, camera)
     cell = world.cell
     if textured and cell.background.texture_strength > 0:
-        plane_depth = float(np.median(zbuf[seg == world.table]))
-        sigma = cell.background.blotch_size_m * camera.px_per_m(plane_depth)
-        tex = _texture(rng, zbuf.shape, sigma) * cell.background.texture_strength
+        tex = None if cache is None else cache.texture
+        if tex is None or tex.shape != zbuf.shape:
+            plane_depth = float(np.median(zbuf[seg == world.table]))
+            sigma = cell.background.blotch_size_m * camera.px_per_m(plane_depth)
+            tex = _texture(rng, zbuf.shape, sigma) * cell.background.texture_strength
+            if cache is not None:
+                cache.texture = tex
         table = seg == world.table
         out[table] += tex[table, None]
     t1 = time.perf_counter()
