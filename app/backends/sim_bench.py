@@ -6,7 +6,8 @@ the wall time it took is the real-time factor (at least 1: the simulation keeps 
 robot). A push the cables block still counts (its row "completed" says so). How local the
 push is: the largest horizontal displacement of the cables near its path and farther away
 (:func:`displacement_by_distance`). Then a second of the idle scene (the cost of the cables
-alone) and one 1920 x 1080 capture (the arms parked for it, rendered, put back) are timed.
+alone) and one 1920 x 1080 capture (the arms parked for it, rendered, put back) are timed, and
+a second one, which draws the cables over the first one's picture of the rest.
 """
 
 from __future__ import annotations
@@ -99,6 +100,10 @@ def sim_benchmark(seed: int) -> list[tuple[str, float]]:
         t0 = time.perf_counter()
         backend.capture_image()
         capture_s = time.perf_counter() - t0
+        # Again: pybullet's part of the picture is kept, only the cables are drawn.
+        t0 = time.perf_counter()
+        backend.capture_image()
+        recapture_s = time.perf_counter() - t0
         log.info("push: %.2f s simulated in %.2f s; capture %.2f s", sim_s, wall_s, capture_s)
     finally:
         backend.close()
@@ -115,4 +120,5 @@ def sim_benchmark(seed: int) -> list[tuple[str, float]]:
         ("push: largest cable displacement beyond 10 cm, mm", 1000 * moved[2]),
         ("idle scene, physics in every step: real-time factor", _IDLE_S / idle_s),
         ("capture_image 1920x1080, s", capture_s),
+        ("capture_image again, no object moved (cables drawn anew), s", recapture_s),
     ]
