@@ -4,7 +4,8 @@
 project's own test-scene generator (app/scenes/synthetic.py), traces each with the full
 perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
 table: percent correct (mean and standard deviation), scenes with every connector found (no
-missing, no invented one), cables fully correct, hallucinated paths, how well the divergence
+missing, no invented one), cables fully correct, hallucinated paths, the resolved pairs that
+join the two ends of one true cable (app/evaluation/resolved_pairs.py), how well the divergence
 points mark where traces go wrong (app/evaluation/divergence_score.py; of the false points,
 those at a later switch of a trace already wrong), the places where traces go wrong by their
 crossing angle (app/evaluation/departure_angles.py), how many points got a motion plan, and
@@ -40,6 +41,7 @@ from app.evaluation.departure_angles import (
 from app.evaluation.divergence_score import departures, score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
+from app.evaluation.resolved_pairs import resolved_pairs_right
 from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
@@ -66,6 +68,9 @@ class RowStats:
     cables_full: int = 0
     cables: int = 0
     hallucinated: int = 0
+    # resolved pairs, and those of them that join the two ends of one true cable
+    resolved_pairs: int = 0
+    resolved_pairs_right: int = 0
     crossings: list[int] = field(default_factory=list)
     departures: int = 0
     caught: int = 0
@@ -104,6 +109,9 @@ class RowStats:
         self.cables += len(gt.cables)
         self.cables_full += score.cables_fully_correct
         self.hallucinated += score.hallucinated
+        right, resolved = resolved_pairs_right(gt, result)
+        self.resolved_pairs_right += right
+        self.resolved_pairs += resolved
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
         found = departures(gt, result)
@@ -221,7 +229,8 @@ def _by_warning(r: RowStats) -> str:
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
-        "hallucinated | crossings | departures caught | false points/scene | "
+        "hallucinated | resolved pairs right | crossings | departures caught | "
+        "false points/scene | "
         "false at a later switch | departures caught, by crossing angle ("
         + ", ".join(BIN_NAMES)
         + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
@@ -229,7 +238,7 @@ def _format_table(rows: list[RowStats]) -> str:
         "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copies | "
         "mean change per scene, noisy copies |"
     )
-    lines = [head, "|" + "---|" * 24]
+    lines = [head, "|" + "---|" * 25]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -237,7 +246,8 @@ def _format_table(rows: list[RowStats]) -> str:
         lines.append(
             f"| {r.name} | {len(r.percents)} | {p.mean():.1f} ± {p.std():.1f} | "
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
-            f"{r.hallucinated} | {np.mean(r.crossings) if r.crossings else 0:.1f} | "
+            f"{r.hallucinated} | {r.resolved_pairs_right}/{r.resolved_pairs} | "
+            f"{np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
             f"{_by_angle(r.caught_angle_counts, r.departure_angle_counts)} | "
