@@ -177,6 +177,15 @@ class DivergenceConfig:
         200.0,
         "a parting counts after the two traces ran together this far (0: partings are off)",
     )
+    contact_widths: float = bounded(
+        0.5, 5.0, "a resolved pair's path and another trace closer than this touch"
+    )
+    contact_angle_deg: float = bounded(
+        0.0,
+        90.0,
+        "a resolved pair's path that touches another trace at no more than this angle gets a "
+        "point there (0: contacts are off)",
+    )
     density_radius_widths: float = bounded(
         1.0, 100.0, "rho(d) counts the cables within this radius of d (r)"
     )

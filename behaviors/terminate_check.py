@@ -20,10 +20,12 @@ class TerminateCheck(py_trees.behaviour.Behaviour):
         self.bb = self.attach_blackboard_client(name=name)
         self.bb.register_key(key=keys.STEP, access=Access.READ)
         self.bb.register_key(key=keys.PERCEPTION, access=Access.READ)
+        self.bb.register_key(key=keys.MEMORY, access=Access.READ)
         self.bb.register_key(key=keys.END, access=Access.WRITE)
 
     def update(self) -> Status:
-        done, why = is_consistent(self.bb.get(keys.PERCEPTION))
+        confirmed = self.bb.get(keys.MEMORY).confirmed if self.bb.exists(keys.MEMORY) else ()
+        done, why = is_consistent(self.bb.get(keys.PERCEPTION), confirmed)
         step = self.bb.get(keys.STEP)
         if done:
             self.bb.set(keys.END, EpisodeEnd(EndReason.RESOLVED, why))

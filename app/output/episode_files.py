@@ -111,6 +111,7 @@ class EpisodeWriter:
                         "xy": [_r(v, 1) for v in d.xy],
                         "kind": d.kind.value,
                         "traces": list(d.traces),
+                        "at_contact": d.at_contact,
                         "plan": _plan_kind(p),
                     }
                     for d, p in zip(result.divergence_points, result.plans, strict=True)

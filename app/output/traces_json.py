@@ -136,6 +136,7 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
                 "kind": d.kind.value,
                 "density": d.density,
                 "traces": list(d.traces),
+                "at_contact": d.at_contact,
                 "plan": plan_document(plan),
             }
             for d, plan in zip(result.divergence_points, result.plans, strict=True)

@@ -23,6 +23,16 @@ a third trace or onto cable that no other trace covers: the signature of a trace
 cables. (Two traces on two cables that touch side by side for a while also part, each staying
 on its own cable, and with its partner trace beside it: no third trace joins.)
 
+A resolved pair is consistent, not proven: where two cables touch at a shallow angle and part,
+both traces of one cable can take the same wrong branch, each ending at the other cable's far
+connector, and meet there (a swap the reciprocal check cannot see). So the *contacts* of every
+resolved pair are points too (unless ``contact_angle_deg`` is 0): where its path and a trace
+of another cable come within ``contact_widths`` of each other at no more than
+``contact_angle_deg`` (a shallow touch or crossing, not a steep one), without running over
+the same cable (over that stretch, half their distances at least half ``overlap_widths``),
+away from the path's ends; the point is where they come closest. Until a primitive has tried
+them, the pair's cable is not known to be right.
+
 Each point is reported once, with the traces involved, and classified by the local density
 rho(d): the number of distinct cables passing within ``density_radius_widths`` of it (each
 cable is traced from both ends: half the traces that pass there). rho >=
@@ -56,7 +66,11 @@ class DivergencePoint:
     xy: tuple[float, float]
     kind: DivergenceKind
     density: int
-    traces: tuple[int, int]  # the unresolved trace and the one it was compared with
+    # the unresolved trace and the one it was compared with; at a contact, the resolved
+    # pair's first trace and the trace it touches
+    traces: tuple[int, int]
+    # a contact of a resolved pair (its cable may be a swap), not a trace that went apart
+    at_contact: bool = False
 
 
 class _PathIndex:
@@ -69,10 +83,18 @@ class _PathIndex:
 
     def near(self, path: np.ndarray, other: np.ndarray, tol: float) -> np.ndarray:
         """For each point of ``path``: is it within ``tol`` of ``other``?"""
+        return np.isfinite(self.distance(path, other, tol))
+
+    def distance(self, path: np.ndarray, other: np.ndarray, tol: float) -> np.ndarray:
+        """For each point of ``path``: its distance to ``other``, inf beyond ``tol``."""
         if len(other) == 0 or len(path) == 0:
-            return np.zeros(len(path), bool)
+            return np.full(len(path), np.inf)
         dist, _ = self._tree(other).query(path, k=1, distance_upper_bound=tol)
-        return np.isfinite(dist)
+        return dist
+
+    def nearest(self, other: np.ndarray, xy: np.ndarray) -> int:
+        """Index of the point of ``other`` nearest ``xy``."""
+        return int(self._tree(other).query(xy, k=1)[1])
 
     def inside(self, other: np.ndarray, xy: np.ndarray, margin: int) -> bool:
         """Is the point of ``other`` nearest ``xy`` at least ``margin`` points from both its
@@ -178,7 +200,63 @@ def find_divergence_points(
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
             found.extend(_partings(i, traces, overlaps, index, min_run, run_len))
-    return classify_points(_merge(found, cfg.merge_widths * width_px), traces, width_px, cfg)
+    radius = cfg.merge_widths * width_px
+    kept = _merge(found, radius)
+    contacts = []
+    if cfg.contact_angle_deg > 0:
+        # after the others: a contact where a trace went apart is that trace's point
+        both = _merge(kept + _contacts(resolved, traces, index, width_px, cfg, min_run), radius)
+        contacts = both[len(kept) :]
+    return classify_points(kept, traces, width_px, cfg) + classify_points(
+        contacts, traces, width_px, cfg, at_contact=True
+    )
+
+
+def _contacts(
+    resolved: Sequence[CableResult],
+    traces: Sequence[Trace],
+    index: _PathIndex,
+    width_px: float,
+    cfg: DivergenceConfig,
+    min_run: int,
+):
+    """The shallow contacts of the resolved pairs' paths with the other traces (module
+    docstring), as ``(xy, i, j)``: ``i`` the pair's first trace, ``j`` the trace it touches.
+    Lengths are in path points (``min_run``: 3 widths; the directions are taken over that
+    much each way); a contact within ``2 * min_run`` of either end of the path (where cables
+    leave their plugs side by side) does not count, nor one where the other trace starts or
+    stops."""
+    reach = cfg.contact_widths * width_px
+    overlap = cfg.overlap_widths * width_px
+    cos_max = float(np.cos(np.radians(cfg.contact_angle_deg)))
+    out = []
+    for cab in resolved:
+        path = cab.path
+        if len(path) < 2:
+            continue
+        for j, other in enumerate(traces):
+            if j in cab.traces or len(other.path) < 2:
+                continue
+            dist = index.distance(path, other.path, reach)
+            for s, e in _runs(np.isfinite(dist)):
+                if s < 2 * min_run or e > len(path) - 2 * min_run:
+                    continue
+                if np.median(dist[s:e]) < 0.5 * overlap:
+                    continue  # the other trace runs over this cable here: not a touch
+                k = s + int(np.argmin(dist[s:e]))
+                m = index.nearest(other.path, path[k])
+                if not min_run <= m < len(other.path) - min_run:
+                    continue  # the other trace starts or stops there
+                cos = abs(float(_direction(path, k, min_run) @ _direction(other.path, m, min_run)))
+                if cos >= cos_max:
+                    out.append((np.asarray(path[k], np.float64), cab.traces[0], j))
+    return out
+
+
+def _direction(path: np.ndarray, k: int, half: int) -> np.ndarray:
+    """The unit direction of ``path`` at point ``k``, over ``half`` points each way."""
+    v = path[min(len(path) - 1, k + half)] - path[max(0, k - half)]
+    return v / max(float(np.linalg.norm(v)), 1e-9)
 
 
 def _partings(
@@ -237,10 +315,11 @@ def classify_points(
     width_px: float,
     cfg: DivergenceConfig,
     traces_per_cable: int = 2,
+    at_contact: bool = False,
 ) -> list[DivergencePoint]:
     """Divergence points from ``(xy, i, j)`` triples, each classified by its density rho (see
     :func:`_cables_near`; ``traces_per_cable`` is 2 when every cable is traced from both
-    ends)."""
+    ends); ``at_contact`` marks them as contacts of resolved pairs."""
     r = cfg.density_radius_widths * width_px
     out = []
     for xy, i, j in points:
@@ -249,7 +328,11 @@ def classify_points(
         kind = DivergenceKind.CLUSTER if cluster else DivergenceKind.TANGENTIAL
         out.append(
             DivergencePoint(
-                xy=(float(xy[0]), float(xy[1])), kind=kind, density=density, traces=(i, j)
+                xy=(float(xy[0]), float(xy[1])),
+                kind=kind,
+                density=density,
+                traces=(i, j),
+                at_contact=at_contact,
             )
         )
     return out

@@ -23,7 +23,7 @@ the step's action, and every skipped one is recorded with the reason.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -43,6 +43,7 @@ from app.tree.episode_state import (
     DeclutterTarget,
     Primitive,
     Refusal,
+    full_pairing,
 )
 from app.tree.tree_config import TreeConfig
 from skills.cluster_dilation import ClusterDilation
@@ -88,23 +89,39 @@ def unresolved_traces(result: PerceptionResult) -> list:
     return [t for t in result.traces if t.start_connector not in paired]
 
 
-def is_consistent(result: PerceptionResult) -> tuple[bool, str]:
+def is_consistent(
+    result: PerceptionResult, confirmed: Collection[frozenset[frozenset[int]]] = ()
+) -> tuple[bool, str]:
     """Whether every cable is traced from connector to connector with consistent pairs (every
     connector in a resolved pair, no divergence point left, and, where hubs were found, each
-    pair joining two different hubs), and a sentence saying so or what is left."""
+    pair joining two different hubs), and a sentence saying so or what is left. Contacts of
+    resolved pairs (where two traces may have swapped cables and still met) may be left when
+    the pairing is in ``confirmed``: it came out the same after a primitive ran on them."""
     n = len(result.connectors)
     if n == 0:
         return False, "no connector found in the image"
     unpaired = n - len(result.paired_connectors)
     if unpaired:
         return False, f"{unpaired} of {n} connectors not in a resolved pair"
-    if result.divergence_points:
-        return False, f"{len(result.divergence_points)} divergence point(s) left"
+    points = sum(not d.at_contact for d in result.divergence_points)
+    if points:
+        return False, f"{points} divergence point(s) left"
     hub_of = {c.id: c.hub for c in result.connectors}
     for cab in result.cables:
         a, b = cab.connectors
         if hub_of.get(a) is not None and hub_of.get(a) == hub_of.get(b):
             return False, f"cable {cab.id} joins two connectors of the same hub"
+    contacts = len(result.divergence_points)
+    if contacts and full_pairing(result) not in confirmed:
+        return False, (
+            f"every pair resolved, {contacts} contact(s) of resolved cables not tried yet "
+            "(two traces may have swapped cables there and met)"
+        )
+    if contacts:
+        return True, (
+            f"every pair resolved and consistent ({n // 2} cables), the same after a "
+            "primitive at their contacts"
+        )
     return True, f"every pair resolved and consistent ({n // 2} cables)"
 
 

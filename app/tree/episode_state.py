@@ -119,21 +119,42 @@ def trace_signature(result: PerceptionResult) -> tuple:
     )
 
 
+def full_pairing(result: PerceptionResult) -> frozenset[frozenset[int]] | None:
+    """The resolved pairs, as sets of two connectors, when every connector is in one; else
+    None."""
+    pairs = frozenset(frozenset(c.connectors) for c in result.cables if c.resolved)
+    paired = {c for pair in pairs for c in pair}
+    if not result.connectors or any(c.id not in paired for c in result.connectors):
+        return None
+    return pairs
+
+
 @dataclass
 class AttemptMemory:
-    """Every primitive run in the episode (see :class:`Attempt`)."""
+    """Every primitive run in the episode (see :class:`Attempt`), and the pairings that
+    survived one."""
 
     attempts: list[Attempt] = field(default_factory=list)
+    #: full pairings (every connector in a resolved pair) that perception found again, the
+    #: same, after a primitive ran on them: at a contact of two resolved cables (the only
+    #: points such a pairing leaves), a pair that was a swap there would most likely change
+    confirmed: set[frozenset[frozenset[int]]] = field(default_factory=set)
     _last_signature: tuple | None = None
+    _last_pairing: frozenset[frozenset[int]] | None = None
 
     def observe(self, result: PerceptionResult) -> None:
         """Record the new perception: the attempts since the last one learn whether they
-        changed the traces."""
+        changed the traces, and a full pairing seen before and after them is confirmed."""
         signature = trace_signature(result)
+        ran = any(a.changed is None for a in self.attempts)
         for attempt in self.attempts:
             if attempt.changed is None:
                 attempt.changed = signature != self._last_signature
         self._last_signature = signature
+        pairing = full_pairing(result)
+        if ran and pairing is not None and pairing == self._last_pairing:
+            self.confirmed.add(pairing)
+        self._last_pairing = pairing
 
     def record(self, primitive: Primitive, target_xy: tuple[float, float], step: int, ok: bool):
         self.attempts.append(Attempt(primitive, target_xy, step, ok))

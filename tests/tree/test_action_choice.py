@@ -3,8 +3,12 @@ decluttered object is put down."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from app.perception.cable_distance import NoPlan
+from app.perception.divergence import DivergenceKind, DivergencePoint
 from app.perception.pipeline import perceive
 from app.tree.action_choice import drop_point, is_consistent
 from app.tree.episode_state import AttemptMemory, Primitive
@@ -43,6 +47,44 @@ def test_consistency_needs_every_connector_paired(trace_cfg, steep_scene, shallo
     assert done, why
     done, why = is_consistent(perceive(shallow_scene, trace_cfg.perception))
     assert not done and why
+
+
+def _with_a_contact(result):
+    """``result`` with one contact of its resolved pairs left (its plan does not matter)."""
+    contact = DivergencePoint((200.0, 200.0), DivergenceKind.TANGENTIAL, 2, (0, 2), True)
+    return dataclasses.replace(
+        result, divergence_points=(contact,), plans=(NoPlan("test", (200.0, 200.0)),)
+    )
+
+
+def _swapped(result):
+    """``result`` with the far connectors of its first two resolved pairs exchanged."""
+    a, b, *rest = result.cables
+    a2 = dataclasses.replace(a, connectors=(a.connectors[0], b.connectors[1]))
+    b2 = dataclasses.replace(b, connectors=(b.connectors[0], a.connectors[1]))
+    return dataclasses.replace(result, cables=(a2, b2, *rest))
+
+
+def test_a_pairing_with_contacts_is_done_once_it_survives_a_primitive(trace_cfg, steep_scene):
+    result = _with_a_contact(perceive(steep_scene, trace_cfg.perception))
+    assert all(c.resolved for c in result.cables) and len(result.cables) >= 2
+    done, why = is_consistent(result)
+    assert not done and "contact" in why
+    memory = AttemptMemory()
+    memory.observe(result)
+    memory.observe(result)  # seen twice, but nothing ran in between: not confirmed
+    assert not is_consistent(result, memory.confirmed)[0]
+    # A push at the contact, and the pairs come out otherwise: the new pairing is untested.
+    memory.record(Primitive.PUSH, (200.0, 200.0), step=0, ok=True)
+    swapped = _swapped(result)
+    memory.observe(swapped)
+    assert not is_consistent(swapped, memory.confirmed)[0]
+    # Another push, and the same pairs again: confirmed.
+    memory.record(Primitive.PUSH, (200.0, 200.0), step=1, ok=True)
+    memory.observe(swapped)
+    done, why = is_consistent(swapped, memory.confirmed)
+    assert done and "the same after a primitive" in why
+    assert not is_consistent(result, memory.confirmed)[0]
 
 
 class _Box:
