@@ -121,10 +121,11 @@ divergence:
   parting_run_widths: 6.0
   # Where a resolved pair's path touches another trace (closer than contact_widths, not
   # running over the same cable) at contact_angle_deg or less, the pair may be two traces
-  # that took the same wrong branch and met: a point there too. Measured with and without:
-  # README, "Measured" (the analysis) [0.5..5], [0..90] (0: off)
+  # that took the same wrong branch and met: a point there too. Off: at 30 degrees they
+  # added 0.1-1.7 false points per scene for 0-2 catches per tier, and in the closed loop the
+  # pushes there did not undo the swaps (README, "Measured" (the analysis)) [0.5..5], [0..90]
   contact_widths: 1.5
-  contact_angle_deg: 30.0
+  contact_angle_deg: 0.0
   # rho(d) counts the cables within this radius of d (r) [1..100]
   density_radius_widths: 8.0
   # 4, not 3: with 3, most points of tiers 3 and 4 were clusters (the paper's robot pushed

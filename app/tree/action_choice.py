@@ -18,6 +18,12 @@ A point is skipped when perception has no plan for it, when the same primitive r
 ``same_place_widths`` of it and changed nothing (or ran there ``attempts_per_place`` times),
 or when its skill cannot be planned (no IK, refused by the safety gate); the first one left is
 the step's action, and every skipped one is recorded with the reason.
+
+**Done** (:func:`is_consistent`): every connector in a resolved pair, no divergence point
+left but contacts of resolved pairs, and those only once the pairing has come out the same
+after a primitive ran on it (:class:`~app.tree.episode_state.AttemptMemory`'s confirmed
+pairings): a pair that two traces made by swapping cables at a contact would most likely
+change when the cables there are moved.
 """
 
 from __future__ import annotations

@@ -80,7 +80,8 @@ def test_divergence_points_are_reported_once_and_written_to_traces_json(cfg):
         p.kind.value for p in result.divergence_points
     ]
     points = doc["divergence_points"]
-    assert all(set(p) == {"xy", "kind", "density", "traces", "plan"} for p in points)
+    assert all(set(p) == {"xy", "kind", "density", "traces", "at_contact", "plan"} for p in points)
+    assert not any(p["at_contact"] for p in points)  # contacts are off in the shipped config
     # Each point carries the plan for its kind (or says why there is none).
     wanted = {"tangential": "push", "cluster": "dilation"}
     for p in points:

@@ -27,8 +27,7 @@ def _on_line(x0: float, x1: float, y_at, *more: tuple[float, float]) -> np.ndarr
 
 
 def _points(traces, cfg, parting_run_widths=None):
-    # the resolved pairs' contacts are a rule of their own (test_divergence_contacts.py)
-    div = dataclasses.replace(cfg.divergence, contact_angle_deg=0.0)
+    div = cfg.divergence
     if parting_run_widths is not None:
         div = dataclasses.replace(div, parting_run_widths=parting_run_widths)
     cables = pair_traces(traces, div.overlap_widths * WIDTH)

@@ -1,7 +1,8 @@
 """Contacts of resolved pairs (app/perception/divergence.py): where a resolved pair's path
 touches another cable's trace at a shallow angle, the pair may be a swap both its traces made
 there, so the place is a divergence point; a steep crossing, a shared start beside a hub and
-a contact with contacts off are not. Hand-made traces, one point every 3 px."""
+a contact with contacts off (the shipped config's choice) are not. Hand-made traces, one point
+every 3 px."""
 
 from __future__ import annotations
 
@@ -44,7 +45,7 @@ def _pairs(a: np.ndarray, b: np.ndarray) -> list[Trace]:
 
 
 def _points(traces, cfg, **change):
-    div = dataclasses.replace(cfg.divergence, **change)
+    div = dataclasses.replace(cfg.divergence, **({"contact_angle_deg": 30.0} | change))
     cables = pair_traces(traces, div.overlap_widths * WIDTH)
     assert all(c.resolved for c in cables)
     return find_divergence_points(traces, cables, WIDTH, div)
@@ -70,6 +71,7 @@ def test_the_swap_two_straight_traces_make_where_two_bent_cables_touch_is_a_poin
 def test_a_steep_crossing_and_contacts_off_give_no_point(cfg):
     assert _points(_pairs(_crossing(-1.0), _crossing(1.0)), cfg) == []
     assert _points(_pairs(_touching(-1.0), _touching(1.0)), cfg, contact_angle_deg=0.0) == []
+    assert cfg.divergence.contact_angle_deg == 0.0
 
 
 def test_cables_side_by_side_where_they_leave_their_plugs_give_no_point(cfg):
