@@ -64,7 +64,8 @@ def bench_markdown(bench: dict) -> str:
     tier, trials, initial % (± std where the bench has it), final % ± std, the mean of each
     trial's best step (its highest percent at any step, where the bench has it), episodes with every
     cable correct, declutter / dilation / push per trial, crossings and tangential crossings
-    per scene, perception seconds per cable, wall seconds per episode, failed trials."""
+    per scene, perception seconds per cable, wall seconds per episode, trials that ended
+    resolved (of those, with a wrong pair), failed trials."""
     head = (
         f"**TRACE bench**: method `{_md(bench.get('method', '?'))}`, "
         f"clutter `{_md(bench.get('clutter', '?'))}`, seed {_md(bench.get('seed', '?'))}, "
@@ -84,6 +85,7 @@ def bench_markdown(bench: dict) -> str:
         "tangential",
         "perception s/cable",
         "wall s/episode",
+        "ended resolved (a pair wrong)",
         "failed",
     ]
     lines = [
@@ -113,12 +115,22 @@ def bench_markdown(bench: dict) -> str:
             _f(row.get("tangential_mean")),
             _f(row.get("perception_s_per_cable"), 2),
             _f(row.get("episode_wall_s")),
+            _resolved_ends(row),
             "–" if row.get("failed_trials") is None else _md(row.get("failed_trials")),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     if not bench.get("tiers"):
         lines.append("| (no tiers) |" + " |" * (len(cols) - 1))
     return "\n".join(lines) + "\n"
+
+
+def _resolved_ends(row: dict) -> str:
+    """ "k (w)": trials that ended resolved, and of those the ones with a wrong pair; "–" for a
+    bench that did not count them."""
+    ends, wrong = row.get("resolved_ends"), row.get("resolved_ends_wrong")
+    if ends is None:
+        return "–"
+    return f"{_md(ends)} ({_md(wrong if wrong is not None else '–')})"
 
 
 def _ascii(text: Any) -> str:

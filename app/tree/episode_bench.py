@@ -11,10 +11,12 @@ Per tier it reports (CONTRACTS.md §4): the mean percent correct before the firs
 best step (the highest percent correct any of its steps reached: what the tree lost by not
 stopping there, which it cannot know from the image), the trials with every cable correct,
 primitives per trial by type, the scenes' crossings and tangential crossings, perception time
-per cable, wall time per episode, and the trials that failed (an error, or an episode ended
-by a fault). ``--baseline one-way`` runs the same scenes with the ablation's baseline
-(:mod:`app.perception.one_way`). ``bench.json``, ``bench.md``, ``bench.png`` and every
-trial's figures (``trials.json``) go to the output folder.
+per cable, wall time per episode, the trials that ended resolved and, of those, the ones
+with a resolved pair that is not one true cable (:mod:`app.evaluation.resolved_pairs`), and
+the trials that failed (an error, or an episode ended by a fault). ``--baseline one-way``
+runs the same scenes with the ablation's baseline (:mod:`app.perception.one_way`).
+``bench.json``, ``bench.md``, ``bench.png`` and every trial's figures (``trials.json``) go to
+the output folder.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from app.errors import TraceError
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.resolved_pairs import resolved_pairs_right
 from app.output.bench_chart import bench_markdown, write_bench_chart
 from app.progress import show_progress
 from app.tree.episode_state import EndReason, Primitive
@@ -111,6 +115,9 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         row["wall_s"] = time.perf_counter() - started
         return row
     result = episode.result
+    # The connectors' true cables, from the first image's truth: cable ends sit in the hubs.
+    truth = SceneGroundTruth.from_dict(episode.truth, "the simulated scene")
+    pairs_right = [resolved_pairs_right(truth, s.result) for s in result.steps]
     per_cable = [s.result.timing_s["total"] / max(1, episode.scene["cables"]) for s in result.steps]
     row.update(
         failed=result.end.reason is EndReason.FAULT,
@@ -130,6 +137,12 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         # correct, the resolved pairs perception found, and the primitive that followed.
         percent_by_step=[s.percent for s in result.steps],
         resolved_pairs_by_step=[sum(c.resolved for c in s.result.cables) for s in result.steps],
+        # of those, the pairs that join the two ends of one true cable
+        resolved_pairs_right_by_step=[right for right, _ in pairs_right],
+        # ended "resolved" with a pair that is not one cable (two traces swapped and met)
+        ended_resolved_wrong=result.end.reason is EndReason.RESOLVED
+        and bool(pairs_right)
+        and pairs_right[-1][0] < pairs_right[-1][1],
         primitive_by_step=[
             s.action.primitive.value if s.action and s.action.primitive else None
             for s in result.steps
@@ -177,6 +190,8 @@ def summarise(rows: list[dict[str, Any]], tiers: list[str]) -> dict[str, dict[st
             "perception_s_per_cable": _mean(
                 [r["perception_s_per_cable"] for r in scored if r["perception_s_per_cable"]]
             ),
+            "resolved_ends": sum(r.get("ended") == EndReason.RESOLVED.value for r in scored),
+            "resolved_ends_wrong": sum(bool(r.get("ended_resolved_wrong")) for r in scored),
             "episode_wall_s": _mean([r["wall_s"] for r in mine]),
             "failed_trials": sum(bool(r.get("failed")) for r in mine),
         }

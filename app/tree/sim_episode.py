@@ -48,11 +48,13 @@ class SimEpisodeSpec:
 
 @dataclass
 class SimEpisode:
-    """An episode's result and the scene's statistics at the start."""
+    """An episode's result, the scene's statistics at the start and its ground truth then
+    (CONTRACTS.md §2; its cables' ends, held in the hubs, stay where they are)."""
 
     result: EpisodeResult
     scene: dict
     metrics: dict | None
+    truth: dict
 
 
 def run_sim_episode(
@@ -108,4 +110,4 @@ def run_sim_episode(
         on_step=on_step,
         display=display,
     )
-    return SimEpisode(result, scene, metrics)
+    return SimEpisode(result, scene, metrics, gt0)

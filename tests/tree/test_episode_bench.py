@@ -89,36 +89,72 @@ def test_each_finished_trial_is_on_disk_before_the_next_one_runs(tmp_path, monke
 
 
 def test_a_trial_records_its_episode_step_by_step(monkeypatch):
-    """trials.json has, per step, the percent correct, the resolved pairs and the primitive
-    that followed (None at the last image)."""
+    """trials.json has, per step, the percent correct, the resolved pairs, those of them that
+    join the two ends of one true cable, and the primitive that followed (None at the last
+    image); a trial that ended resolved on a wrong pair says so."""
     from types import SimpleNamespace
 
     import app.tree.sim_episode as sim_episode
+    from app.perception.types import Connector
     from app.tree.episode import EpisodeResult, StepRecord
     from app.tree.episode_bench import run_trial
     from app.tree.episode_state import EndReason, EpisodeEnd, Primitive
 
-    def step(index, percent, resolved, primitive):
-        result = SimpleNamespace(
-            cables=[SimpleNamespace(resolved=r) for r in resolved], timing_s={"total": 0.4}
-        )
+    # Two straight true cables: connectors 0 -> 1 (y = 100) and 2 -> 3 (y = 300).
+    ends = {0: [100.0, 100.0], 1: [900.0, 100.0], 2: [100.0, 300.0], 3: [900.0, 300.0]}
+    truth = {
+        "width": 1000,
+        "height": 400,
+        "px_per_cm": 10.0,
+        "cable_width_px": 6.0,
+        "cables": [
+            {
+                "id": k,
+                "path": [ends[a], ends[b]],
+                "connectors": [ends[a], ends[b]],
+                "length_px": 800.0,
+            }
+            for k, (a, b) in enumerate(((0, 1), (2, 3)))
+        ],
+        "hubs": [],
+        "crossings": 12,
+        "tangential_crossings": 2,
+    }
+    connectors = [Connector(k, tuple(xy), None, None, 1.0) for k, xy in ends.items()]
+
+    def step(index, percent, pairs, primitive):
+        cables = [SimpleNamespace(resolved=True, connectors=p) for p in pairs]
+        cables.append(SimpleNamespace(resolved=False, connectors=(2, None)))
+        result = SimpleNamespace(cables=cables, connectors=connectors, timing_s={"total": 0.4})
         action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
         return StepRecord(index, None, result, score, action, "", 1.0)
 
     steps = [
-        step(0, 60.0, [True, False, False], Primitive.PUSH),
-        step(1, 75.5, [True, True], Primitive.DILATION),
-        step(2, 70.0, [True, False, False], None),
+        step(0, 60.0, [(0, 1)], Primitive.PUSH),
+        step(1, 75.5, [(0, 1), (2, 3)], Primitive.DILATION),
+        step(2, 70.0, [(0, 3)], None),
     ]
-    episode = EpisodeResult(steps, EpisodeEnd(EndReason.NO_ACTION, "nothing to try"), 3.0, 9.0)
     scene = {"cables": 2, "crossings": 12, "tangential_crossings": 2}
-    monkeypatch.setattr(
-        sim_episode, "run_sim_episode", lambda *a, **k: SimpleNamespace(result=episode, scene=scene)
-    )
-    row = run_trial(trial_specs(["1"], 1, "none", 0)[0])
+
+    def run(end):
+        episode = EpisodeResult(steps, EpisodeEnd(end, "the end"), 3.0, 9.0)
+        monkeypatch.setattr(
+            sim_episode,
+            "run_sim_episode",
+            lambda *a, **k: SimpleNamespace(result=episode, scene=scene, truth=truth),
+        )
+        return run_trial(trial_specs(["1"], 1, "none", 0)[0])
+
+    row = run(EndReason.NO_ACTION)
     assert row["percent_by_step"] == [60.0, 75.5, 70.0]
     assert row["resolved_pairs_by_step"] == [1, 2, 1]
+    assert row["resolved_pairs_right_by_step"] == [1, 2, 0]
     assert row["primitive_by_step"] == ["push", "dilation", None]
     assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
+    assert row["ended_resolved_wrong"] is False
     json.dumps(row)
+    row = run(EndReason.RESOLVED)
+    assert row["ended_resolved_wrong"] is True
+    table = summarise([row, _row("1", 50.0, 60.0, False, 1)], ["1"])["1"]
+    assert (table["resolved_ends"], table["resolved_ends_wrong"]) == (1, 1)
