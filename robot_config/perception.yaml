@@ -123,8 +123,10 @@ divergence:
   # running over the same cable) at contact_angle_deg or less, the pair may be two traces
   # that took the same wrong branch and met: a point there too. Off: at 30 degrees they
   # added 0.1-1.7 false points per scene for 0-2 catches per tier, and in the closed loop the
-  # pushes there did not undo the swaps (README, "Measured" (the analysis)) [0.5..5], [0..90]
+  # pushes there did not undo the swaps (README, "Measured" (the analysis)).
+  # a resolved pair's path and another trace closer than this touch [0.5..5]
   contact_widths: 1.5
+  # the largest angle of such a touch that gets a point (0: contacts are off) [0..90]
   contact_angle_deg: 0.0
   # rho(d) counts the cables within this radius of d (r) [1..100]
   density_radius_widths: 8.0
