@@ -7,8 +7,14 @@ For every trace that starts at a true cable end but does not follow its cable to
 
 Only a trace's first departure counts. A trace that went wrong can switch cables again later,
 and a point there marks a real switch that the measure calls false: ``false_at_later_switch``
-counts those (a later switch is where the true cable nearest the trace changes, reading only
-the trace's points that lie on one cable and clear of every other).
+counts those (a switch is where the true cable nearest the trace changes, reading only the
+trace's points that lie on one cable and clear of every other; a later one is any but the
+trace's first).
+
+Where a trace switches onto a cable that runs at a shallow angle to its own, it stays within
+the metric's tolerance of its own cable for several widths past the place it switched, so the
+departure lies that far on. ``caught_at_switch_flags`` also counts a departure caught when a
+point lies within ``3 * cable_width_px`` of its trace's first switch.
 """
 
 from __future__ import annotations
@@ -39,6 +45,9 @@ class DivergenceScore:
     points: int  # divergence points reported
     false_points: int  # of those, with no departure within CATCH_WIDTHS widths
     false_at_later_switch: int = 0  # of those, within CATCH_WIDTHS widths of a later switch
+    # for each departure: caught, or a point within CATCH_WIDTHS widths of its trace's first
+    # switch (the place it went onto the other cable)
+    caught_at_switch_flags: tuple[bool, ...] = ()
 
     @property
     def departures(self) -> int:
@@ -47,6 +56,10 @@ class DivergenceScore:
     @property
     def caught(self) -> int:
         return sum(self.caught_flags)
+
+    @property
+    def caught_at_switch(self) -> int:
+        return sum(self.caught_at_switch_flags)
 
 
 def _point_at_length(path: np.ndarray, length: float) -> np.ndarray:
@@ -129,9 +142,11 @@ def score_divergence(
     trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
     found = departures(gt, result) if found is None else found
     later: list[np.ndarray] = []  # switches of wrong traces after their first departure
+    first: list[np.ndarray] = []  # each departure's first switch (its point when none)
     for dep in found:
         switches = switch_points(gt, dep.trace_path, trees)
-        later.extend(p for p in switches if np.linalg.norm(p - dep.point) > reach)
+        first.append(switches[0] if len(switches) else dep.point)
+        later.extend(p for p in switches[1:] if np.linalg.norm(p - dep.point) > reach)
     points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
     deps = np.array([d.point for d in found], np.float64).reshape(-1, 2)
     if len(deps) and len(points):
@@ -145,4 +160,9 @@ def score_divergence(
         sw = np.array(later, np.float64)
         d = np.linalg.norm(sw[:, None, :] - points[false][None, :, :], axis=2)
         at_switch = int((d.min(axis=0) <= reach).sum())
-    return DivergenceScore(caught, len(points), int(false.sum()), at_switch)
+    caught_at_switch = caught
+    if len(first) and len(points):
+        sw = np.array(first, np.float64).reshape(-1, 2)
+        near = np.linalg.norm(sw[:, None, :] - points[None, :, :], axis=2).min(axis=1) <= reach
+        caught_at_switch = tuple(bool(c or n) for c, n in zip(caught, near, strict=True))
+    return DivergenceScore(caught, len(points), int(false.sum()), at_switch, caught_at_switch)

@@ -74,6 +74,8 @@ class RowStats:
     crossings: list[int] = field(default_factory=list)
     departures: int = 0
     caught: int = 0
+    # caught, or with a point within 3 widths of the trace's first switch
+    caught_at_switch: int = 0
     false_points: int = 0
     false_at_later_switch: int = 0
     # departures by the crossing angle where they happen, in the bins of departure_angles
@@ -118,6 +120,7 @@ class RowStats:
         div = score_divergence(gt, result, found)
         self.departures += div.departures
         self.caught += div.caught
+        self.caught_at_switch += div.caught_at_switch
         self.false_points += div.false_points
         self.false_at_later_switch += div.false_at_later_switch
         angles = departure_angles(gt, result, found)
@@ -230,7 +233,7 @@ def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
         "hallucinated | resolved pairs right | crossings | departures caught | "
-        "false points/scene | "
+        "caught at the departure or its switch | false points/scene | "
         "false at a later switch | departures caught, by crossing angle ("
         + ", ".join(BIN_NAMES)
         + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
@@ -238,7 +241,7 @@ def _format_table(rows: list[RowStats]) -> str:
         "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copies | "
         "mean change per scene, noisy copies |"
     )
-    lines = [head, "|" + "---|" * 25]
+    lines = [head, "|" + "---|" * 26]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -248,7 +251,8 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
             f"{r.hallucinated} | {r.resolved_pairs_right}/{r.resolved_pairs} | "
             f"{np.mean(r.crossings) if r.crossings else 0:.1f} | "
-            f"{r.caught}/{r.departures} | {r.false_points / max(1, len(r.percents)):.2f} | "
+            f"{r.caught}/{r.departures} | {r.caught_at_switch}/{r.departures} | "
+            f"{r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
             f"{_by_angle(r.caught_angle_counts, r.departure_angle_counts)} | "
             f"{np.mean(r.untraced_shares) if r.untraced_shares else 0:.3f} | {_by_warning(r)} | "

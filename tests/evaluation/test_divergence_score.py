@@ -59,3 +59,23 @@ def test_a_point_at_a_later_switch_is_false_but_counted_apart():
     # No points: nothing caught, nothing false.
     empty = score_divergence(gt, SimpleNamespace(traces=[trace], divergence_points=[]))
     assert (empty.caught, empty.false_points, empty.false_at_later_switch) == (0, 0, 0)
+
+
+def test_a_point_where_a_trace_switched_at_a_shallow_angle_is_caught_at_the_switch():
+    """Cable 1 crosses cable 0 at (500, 200) at 8 degrees; the trace from cable 0's start
+    goes on along cable 1. It stays within the metric's tolerance of cable 0 for about 8
+    widths past the crossing, so its departure lies there; a point at the crossing is more
+    than 3 widths from it, and within 3 of the trace's first switch."""
+    slope = float(np.tan(np.radians(8.0)))
+    xs = np.arange(100.0, 1101.0, 2.0)
+    zero = np.stack([xs, np.full_like(xs, 200.0)], axis=1)
+    one = np.stack([xs, 200.0 + (xs - 500.0) * slope], axis=1)
+    gt = truth_of_paths([zero, one], WIDTH, (1200, 500))
+    trace = SimpleNamespace(path=np.concatenate([zero[xs <= 500.0], one[xs > 500.0]]))
+    result = SimpleNamespace(traces=[trace], divergence_points=[SimpleNamespace(xy=(500.0, 200.0))])
+    score = score_divergence(gt, result)
+    assert score.departures == 1
+    assert score.caught == 0 and score.caught_at_switch == 1
+    # A point near neither is caught by neither.
+    far = SimpleNamespace(traces=[trace], divergence_points=[SimpleNamespace(xy=(900.0, 60.0))])
+    assert score_divergence(gt, far).caught_at_switch == 0
