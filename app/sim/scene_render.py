@@ -105,13 +105,19 @@ class SceneLayerCache:
     misses: int = 0
     _state: tuple[tuple[int, ...], np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     _layer: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
-    _key: tuple[int, int, int] | None = field(default=None, repr=False)
+    _key: tuple | None = field(default=None, repr=False)
     texture: np.ndarray | None = field(default=None, repr=False)
 
     def scene(self, world: SimWorld, camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`_scene`'s (RGB, depth, segmentation), from the cache when nothing drawn moved;
         copies the caller may draw on (the cables go into the RGB and the depth)."""
-        key = (world.client, camera.width, camera.height)
+        key = (
+            world.client,
+            camera.width,
+            camera.height,
+            tuple(camera.view_matrix()),
+            tuple(camera.projection_matrix()),
+        )
         state = _drawn_state(world)
         if self._unchanged(key, state):
             self.hits += 1
@@ -124,9 +130,7 @@ class SceneLayerCache:
         rgb, depth, seg = self._layer
         return rgb.copy(), depth.copy(), seg
 
-    def _unchanged(
-        self, key: tuple[int, int, int], state: tuple[tuple[int, ...], np.ndarray, np.ndarray]
-    ) -> bool:
+    def _unchanged(self, key: tuple, state: tuple[tuple[int, ...], np.ndarray, np.ndarray]) -> bool:
         if self._state is None or key != self._key:
             return False
         ids, pos, rest = state

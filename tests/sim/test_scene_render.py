@@ -85,3 +85,20 @@ def test_a_textured_table_keeps_its_texture_from_frame_to_frame(
         assert np.abs(c.astype(int) - a.astype(int)).max() > 0  # another world's draw
     finally:
         w.close()
+
+
+def test_another_camera_of_the_same_size_is_rendered_anew(
+    world: SimWorld, camera: Camera, camera_cfg: CameraConfig
+) -> None:
+    cache = SceneLayerCache()
+    render(world, camera, np.random.default_rng(1), cache=cache)
+    ext = camera_cfg.extrinsics
+    shifted = tuple(float(v) for v in np.add(ext.position_m, (0.05, 0.0, 0.0)))
+    moved_cfg = dataclasses.replace(
+        camera_cfg, extrinsics=dataclasses.replace(ext, position_m=shifted)
+    )
+    other = Camera(moved_cfg).scaled(0.3)
+    assert (other.width, other.height) == (camera.width, camera.height)
+    seen, full = _both(world, other, cache, 2)
+    assert cache.misses == 2
+    np.testing.assert_array_equal(seen, full)
