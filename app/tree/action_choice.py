@@ -22,8 +22,8 @@ the step's action, and every skipped one is recorded with the reason.
 **Done** (:func:`is_consistent`): every connector in a resolved pair, no divergence point
 left but contacts of resolved pairs, and those only once the pairing has come out the same
 after a primitive ran on it (:class:`~app.tree.episode_state.AttemptMemory`'s confirmed
-pairings): a pair that two traces made by swapping cables at a contact would most likely
-change when the cables there are moved.
+pairings): a pair that two traces made by swapping cables at a contact should change when the
+cables there are moved (contacts are off in the shipped config: measured, it did not pay).
 """
 
 from __future__ import annotations

@@ -136,8 +136,9 @@ class AttemptMemory:
 
     attempts: list[Attempt] = field(default_factory=list)
     #: full pairings (every connector in a resolved pair) that perception found again, the
-    #: same, after a primitive ran on them: at a contact of two resolved cables (the only
-    #: points such a pairing leaves), a pair that was a swap there would most likely change
+    #: same, after a primitive ran on them (at a contact of two resolved cables, the only
+    #: points such a pairing leaves): a swap there should change once the cables move, though
+    #: measured it did not always (README, "Resolved pairs can be wrong")
     confirmed: set[frozenset[frozenset[int]]] = field(default_factory=set)
     _last_signature: tuple | None = None
     _last_pairing: frozenset[frozenset[int]] | None = None
