@@ -205,8 +205,7 @@ def find_divergence_points(
     contacts = []
     if cfg.contact_angle_deg > 0:
         # after the others: a contact where a trace went apart is that trace's point
-        both = _merge(kept + _contacts(resolved, traces, index, width_px, cfg, min_run), radius)
-        contacts = both[len(kept) :]
+        contacts = _merge(_contacts(resolved, traces, index, width_px, cfg, min_run), radius, kept)
     return classify_points(kept, traces, width_px, cfg) + classify_points(
         contacts, traces, width_px, cfg, at_contact=True
     )
@@ -300,11 +299,12 @@ def _partings(
     return out
 
 
-def _merge(found, radius: float):
-    """One point per ambiguous place: points closer than ``radius`` are one."""
+def _merge(found, radius: float, against=()):
+    """One point per ambiguous place: points closer than ``radius`` are one. Points within
+    ``radius`` of one in ``against`` (kept already) are left out too; those are not returned."""
     kept: list[tuple[np.ndarray, int, int]] = []
     for xy, i, j in found:
-        if all(np.linalg.norm(xy - k[0]) > radius for k in kept):
+        if all(np.linalg.norm(xy - k[0]) > radius for k in (*against, *kept)):
             kept.append((xy, i, j))
     return kept
 

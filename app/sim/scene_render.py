@@ -12,8 +12,8 @@ its own, so that a cable crossing itself is drawn right too. Optional table text
 
 pybullet's part of the picture does not depend on the cables (they have no visual shape), so
 a :class:`SceneLayerCache` passed to :func:`render` keeps it, with the table's texture, and
-draws only the cables and the noise anew while nothing pybullet draws has moved: the frames
-of an episode whose objects lie still cost a third of a full render.
+draws only the cables and the noise anew while nothing pybullet draws has moved: such a
+1080p frame took 0.36 s against 1.39 s for a full render (``python run.py bench-sim``).
 """
 
 from __future__ import annotations
@@ -248,7 +248,7 @@ def render(
     cell = world.cell
     if textured and cell.background.texture_strength > 0:
         tex = None if cache is None else cache.texture
-        if tex is None or tex.shape != zbuf.shape:
+        if tex is None:  # the cache drops it for another world or camera
             plane_depth = float(np.median(zbuf[seg == world.table]))
             sigma = cell.background.blotch_size_m * camera.px_per_m(plane_depth)
             tex = _texture(rng, zbuf.shape, sigma) * cell.background.texture_strength

@@ -110,12 +110,12 @@ class SceneStart:
 
 @dataclass(frozen=True)
 class AfterPrimitive:
-    """What one primitive did: how it ended, how far it moved the cables (m: within 3 cm of its
+    """What one primitive did: how it ended, how far it moved the cables (mm: within 3 cm of its
     path, 3-10 cm, beyond), and the scene after it: image, perception, truth, percent correct."""
 
     ok: bool
     message: str
-    moved_m: tuple[float, float, float]
+    moved_mm: tuple[float, float, float]
     image: np.ndarray
     result: PerceptionResult
     truth: SceneGroundTruth
@@ -140,7 +140,7 @@ def run_and_observe(
     result = perceive(image, config.perception)
     truth = cell.truth()
     percent = score_scene(truth, [c.path for c in result.cables]).percent_correct
-    near, middle, far = moved
+    near, middle, far = (1000.0 * m for m in moved)
     return AfterPrimitive(
         outcome.ok, outcome.message, (near, middle, far), image, result, truth, percent
     )
@@ -325,6 +325,18 @@ def write_picture(path: Path, rgb: np.ndarray) -> None:
         raise BenchPictureError(f"{path}: cannot write the picture ({exc.strerror})") from exc
     if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
         raise BenchPictureError(f"{path}: cannot write the picture")
+
+
+def shared_cells(row: dict[str, Any]) -> tuple[str, str, str]:
+    """The cells of a :func:`tier_summary` row both benches' tables show: the change in
+    percent correct (mean ± standard deviation), the share with a point still near, and the
+    displacements (mm, near / middle / far)."""
+    change = fmt(row["change_mean"]) + (
+        "" if row["change_std"] is None else f" ± {row['change_std']:.1f}"
+    )
+    near = "–" if row["point_still_near"] is None else f"{100 * row['point_still_near']:.0f}%"
+    moved = " / ".join(f"{v:.0f}" for v in row["moved_mm"]) if row["moved_mm"] else "–"
+    return change, near, moved
 
 
 def fmt(value: float | None, digits: int = 1) -> str:

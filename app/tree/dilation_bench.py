@@ -54,6 +54,7 @@ from app.tree.bench_cell import (
     mean_or_none,
     run_and_observe,
     run_one_at_a_time,
+    shared_cells,
     tier_summary,
     write_bench_json,
     write_picture,
@@ -218,11 +219,7 @@ def dilation_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     ]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 12) + "|"]
     for r in rows:
-        moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
-        near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
-        change = fmt(r["change_mean"]) + (
-            "" if r["change_std"] is None else f" ± {r['change_std']:.1f}"
-        )
+        change, near, moved = shared_cells(r)
         cells = [
             r["tier"],
             f"{r['scenes']} ({r['scenes_with_dilations']})",
@@ -306,7 +303,7 @@ class _Dilations(SinglePrimitive[DilationPlan, DilationRecord]):
             cables_within_after=cables_after.cables_within(xy, REACH_WIDTHS),
             point_still_near=cluster_still_near(after.result, plan.center_xy),
             crossings_after=after.truth.crossings,
-            moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
+            moved_mm=after.moved_mm,
             wall_s=time.perf_counter() - started,
         ), after.image
 

@@ -122,11 +122,10 @@ def trace_signature(result: PerceptionResult) -> tuple:
 def full_pairing(result: PerceptionResult) -> frozenset[frozenset[int]] | None:
     """The resolved pairs, as sets of two connectors, when every connector is in one; else
     None."""
-    pairs = frozenset(frozenset(c.connectors) for c in result.cables if c.resolved)
-    paired = {c for pair in pairs for c in pair}
+    paired = result.paired_connectors
     if not result.connectors or any(c.id not in paired for c in result.connectors):
         return None
-    return pairs
+    return frozenset(frozenset(c.connectors) for c in result.cables if c.resolved)
 
 
 @dataclass

@@ -58,6 +58,7 @@ from app.tree.bench_cell import (
     mean_or_none,
     run_and_observe,
     run_one_at_a_time,
+    shared_cells,
     tier_summary,
     write_bench_json,
     write_picture,
@@ -198,11 +199,7 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
     ]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 10) + "|"]
     for r in rows:
-        moved = " / ".join(f"{v:.0f}" for v in r["moved_mm"]) if r["moved_mm"] else "–"
-        near = "–" if r["point_still_near"] is None else f"{100 * r['point_still_near']:.0f}%"
-        change = fmt(r["change_mean"]) + (
-            "" if r["change_std"] is None else f" ± {r['change_std']:.1f}"
-        )
+        change, near, moved = shared_cells(r)
         cells = [
             r["tier"],
             str(r["scenes"]),
@@ -280,7 +277,7 @@ class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
             point_still_near=point_still_near(after.result, path),
             crossings_after=after.truth.crossings,
             tangential_after=after.truth.tangential_crossings,
-            moved_mm=tuple(1000.0 * m for m in after.moved_m),  # type: ignore[arg-type]
+            moved_mm=after.moved_mm,
             wall_s=time.perf_counter() - started,
         ), after.image
 
