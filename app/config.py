@@ -172,6 +172,15 @@ class DivergenceConfig:
         0.0, 50.0, "an overlap shorter than this is a crossing, not a shared stretch"
     )
     merge_widths: float = bounded(0.0, 50.0, "divergence points closer than this are one")
+    shared_line_widths: float = bounded(
+        0.0,
+        5.0,
+        "two traces count as having shared a cable next to their point only where their median "
+        "distance there is at most this (0: no check)",
+    )
+    shared_check_widths: float = bounded(
+        1.0, 100.0, "the stretch next to a point over which that distance is taken"
+    )
     parting_run_widths: float = bounded(
         0.0,
         200.0,

@@ -114,6 +114,14 @@ divergence:
   min_overlap_widths: 3.0
   # divergence points closer than this are one [0..50]
   merge_widths: 3.0
+  # Two traces on two cables that touch side by side also come within overlap_widths (about
+  # half a width apart) and part where the cables part, each on its own: a point counts only
+  # where the two ran on one line over the stretch they shared next to it. Measured with and
+  # without: README, "Measured" (the analysis)
+  # their median distance there at most this (0: no check) [0..5]
+  shared_line_widths: 0.35
+  # over this much of the shared stretch [1..100]
+  shared_check_widths: 10.0
   # Besides the hierarchy's one point per unresolved trace: where it parts from a trace it
   # ran with for this far and, right there, runs onto a third trace or onto cable no trace
   # covers (a switch of cables). Measured with and without: README, "Measured" (the analysis)

@@ -13,7 +13,12 @@ other trace, chosen hierarchically:
     simply ends there, they did not part, and the next largest overlap is taken.
 
 The divergence point is where the two go from overlapping (closer than ``overlap_widths``) to
-apart.
+apart. Two traces that ran over one cable ran on one line; two that ran over two cables touching
+side by side come within the overlap distance too, about half a width apart, and part where the
+cables part, each staying on its own. So a point counts only where the two traces, over the
+``shared_check_widths`` they shared next to it (before it where they went apart, after it where
+one ran onto the other), lie at a median distance of at most ``shared_line_widths`` (unless
+that is 0).
 
 The hierarchy gives one point per unresolved trace, and the comparison it picks often marks
 where the *other* trace went wrong. So, besides it, the *partings* of the unresolved trace are
@@ -151,6 +156,16 @@ def find_divergence_points(
         if t.end_connector is not None:
             by_end.setdefault(t.end_connector, []).append(i)
     index = _PathIndex()
+    shared_len = max(2, int(cfg.shared_check_widths * width_px / 3.0))
+    line = cfg.shared_line_widths * width_px
+
+    def on_one_line(path: np.ndarray, other: np.ndarray, k: int, after: bool) -> bool:
+        # the stretch the two shared next to point k ran on one line (module docstring)
+        if line <= 0:
+            return True
+        stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len) : k + 1]
+        return float(np.median(index.distance(stretch, other, np.inf))) <= line
+
     found: list[tuple[np.ndarray, int, int]] = []
     for i, t in enumerate(traces):
         if i in in_pair or len(t.path) < 2:
@@ -166,14 +181,15 @@ def find_divergence_points(
                 continue
             k = _first_departure(overlaps[j], min_run)
             if k is not None:
-                point = (t.path[k], j)
+                if on_one_line(t.path, traces[j].path, k, after=False):
+                    point = (t.path[k], j)
                 break
         # (b) a resolved pair on the connector where this trace ended.
         if point is None and t.end_connector is not None:
             for c in resolved:
                 if t.end_connector in c.connectors:
                     k = _last_arrival(index.near(t.path, c.path, tol), min_run)
-                    if k is not None:
+                    if k is not None and on_one_line(t.path, c.path, k, after=True):
                         point = (t.path[k], c.traces[0])
                     break
         # (c) the trace it overlaps most.
@@ -193,13 +209,15 @@ def find_divergence_points(
                 k = s if s > min_run else e - 1
                 if not index.inside(traces[j].path, t.path[k], min_run):
                     continue
-                if 0 < k < len(t.path) - 1:
+                if 0 < k < len(t.path) - 1 and on_one_line(t.path, traces[j].path, k, after=k == s):
                     point = (t.path[k], j)
                 break
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
-            found.extend(_partings(i, traces, overlaps, index, min_run, run_len))
+            for xy, _, j, k in _partings(i, traces, overlaps, index, min_run, run_len):
+                if on_one_line(t.path, traces[j].path, k, after=False):
+                    found.append((xy, i, j))
     radius = cfg.merge_widths * width_px
     kept = _merge(found, radius)
     contacts = []
@@ -267,9 +285,9 @@ def _partings(
     run_len: float,
 ):
     """The partings of trace ``i`` that look like a switch of cables (module docstring), as
-    ``(xy, i, j)`` with ``j`` the trace it parted from. ``overlaps``: for each other trace, which
-    points of trace ``i`` it overlaps. Lengths are in path points (``min_run``: the shortest
-    shared stretch, 3 widths).
+    ``(xy, i, j, k)`` with ``j`` the trace it parted from and ``k`` the index of the point on
+    trace ``i``. ``overlaps``: for each other trace, which points of trace ``i`` it overlaps.
+    Lengths are in path points (``min_run``: the shortest shared stretch, 3 widths).
 
     "Right there" is within ``2 * min_run`` of the parting for a third trace that starts to
     overlap (at a shallow crossing the joining trace comes within reach a little before the
@@ -295,7 +313,7 @@ def _partings(
             onto_third = any(abs(q - k) <= 2 * min_run and n != j for q, n in joins)
             onto_bare = not covered[k + 1 : k + 1 + 3 * min_run].any()
             if onto_third or onto_bare:
-                out.append((np.asarray(path[k], np.float64), i, j))
+                out.append((np.asarray(path[k], np.float64), i, j, k))
     return out
 
 

@@ -117,3 +117,37 @@ def test_cables_touching_side_by_side_part_without_a_point(cfg):
     ]
     with_partings = [p.xy for p in _points(traces, cfg)]
     assert with_partings == [p.xy for p in _points(traces, cfg, parting_run_widths=0.0)]
+
+
+def _touching_scene() -> list[Trace]:
+    """L1 (y = 100, connectors 0 and 1) and L2 (connectors 2 and 3), which comes up beside L1,
+    runs half a width from it from x = 250 to x = 550 and leaves again. Trace 0 follows L1
+    from connector 0 all the way but stops short of connector 1; trace 1 comes back along L1
+    from connector 1 and leaves it at x = 700, so L1 from x = 550 to 700 is cable no other
+    trace covers. Traces 2 and 3 (L2) are a resolved pair."""
+    l1 = _on_line(0.0, 900.0, lambda x: 100.0)
+    l2 = _polyline((0.0, 300.0), (250.0, 103.0), (550.0, 103.0), (900.0, 300.0))
+    away = _polyline((697.0, 103.0), (800.0, 400.0))
+    back = np.vstack([_on_line(900.0, 700.0, lambda x: 100.0), away])
+    return [
+        Trace(0, l1[:-7].copy(), StopReason.LOST, None),
+        Trace(1, back, StopReason.LOST, None),
+        Trace(2, l2, StopReason.CONNECTOR, 3),
+        Trace(3, l2[::-1].copy(), StopReason.CONNECTOR, 2),
+    ]
+
+
+def test_traces_on_two_touching_cables_that_part_are_no_switch(cfg):
+    """Trace 0 and the L2 traces come within the overlap distance where the two cables touch
+    (half a width apart) and part at x = 550, where trace 0 goes on along cable no other trace
+    covers: that looks like a switch, but the two never ran on one line, each stayed on its
+    cable. With the check off the parting is a point; with it on, none is there."""
+    traces = _touching_scene()
+    parting = (550.0, 100.0)
+    assert cfg.divergence.overlap_widths > 0.5  # half a width apart counts as overlapping
+    off = dataclasses.replace(
+        cfg, divergence=dataclasses.replace(cfg.divergence, shared_line_widths=0.0)
+    )
+    assert _near(_points(traces, off), parting)
+    assert cfg.divergence.shared_line_widths > 0
+    assert not _near(_points(traces, cfg), parting), [p.xy for p in _points(traces, cfg)]
