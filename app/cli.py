@@ -53,6 +53,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
     cfg = load_perception_config(args.config)
     if args.segmenter is not None:
         cfg = cfg.with_segmentation(segmenter=args.segmenter)
+    if args.redraws is not None:
+        cfg = dataclasses.replace(
+            cfg, redraws=dataclasses.replace(cfg.redraws, copies=args.redraws)
+        )
     image_path = Path(args.image)
     rgb = load_image(image_path)
     h, w = rgb.shape[:2]
@@ -93,6 +97,10 @@ def cmd_trace(args: argparse.Namespace) -> int:
         f"hubs {len(result.hubs)}, connectors {len(result.connectors)} "
         f"({paired} paired), cables reported {len(result.cables)} ({resolved} resolved)",
     ]
+    if result.draw_untraced_shares:
+        shares = ", ".join(f"{100 * v:.1f}%" for v in result.draw_untraced_shares)
+        which = "the image itself" if result.draw == 0 else f"noisy copy {result.draw}"
+        lines.append(f"redraws: kept {which} (untraced cable per draw: {shares})")
     for cab in result.cables:
         a, b = cab.connectors
         end = f"connector {b}" if b is not None else f"stopped ({cab.stop.value.replace('_', ' ')})"
@@ -301,6 +309,18 @@ def _write_table(rows: Sequence[tuple[str, str]], footer: str) -> None:
     sys.stdout.write("\n".join([*lines, footer]) + "\n")
 
 
+def _redraw_count(text: str) -> int:
+    try:
+        k = int(text)
+    except ValueError:
+        k = -1
+    if not 0 <= k <= 16:
+        raise argparse.ArgumentTypeError(
+            f"redraws must be a whole number from 0 to 16, got {text!r}"
+        )
+    return k
+
+
 def _segmenters(text: str) -> list[str]:
     names = [t.strip() for t in text.split(",") if t.strip()]
     bad = [n for n in names if n not in SEGMENTERS]
@@ -394,6 +414,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="a perception YAML overriding robot_config/perception.yaml")
     p.add_argument(
         "--segmenter", choices=SEGMENTERS, help="override the config's segmentation.segmenter"
+    )
+    p.add_argument(
+        "--redraws",
+        type=_redraw_count,
+        metavar="K",
+        help="also trace K noisy copies of the image and keep the answer that leaves the least "
+        "cable untraced (K+1 times the time; overrides the config's redraws.copies)",
     )
     p.add_argument(
         "--debug",

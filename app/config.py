@@ -220,6 +220,17 @@ class UntracedConfig:
 
 
 @dataclass(frozen=True)
+class RedrawConfig:
+    """The answer drawn again from noisy copies of the image (app/perception/redraws.py)."""
+
+    copies: int = bounded(
+        0, 16, "trace this many noisy copies too and keep the least untraced answer (0: off)"
+    )
+    noise_grey_levels: float = bounded(0.1, 20.0, "the copies' Gaussian noise, grey levels")
+    seed: int = bounded(0, 2**31 - 1, "the copies' noise comes from this seed")
+
+
+@dataclass(frozen=True)
 class PlanConfig:
     """Motion plans in pixels: the Cable Distance Transform, its ridges, Divergence Push and
     Cluster Dilation (app/perception/cable_distance.py, push_plan.py, dilation_plan.py)."""
@@ -342,6 +353,7 @@ class PerceptionConfig:
     tracer: TracerConfig
     divergence: DivergenceConfig
     untraced: UntracedConfig
+    redraws: RedrawConfig
     plans: PlanConfig
     objects: ObjectsConfig
 

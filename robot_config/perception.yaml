@@ -156,6 +156,18 @@ untraced:
   # with it) [0..1]
   warn_share: 0.05
 
+redraws:
+  # The answer drawn again from copies of the image with a little seeded noise, keeping the
+  # draw that leaves the least cable untraced: about 3-4 points more per tier for (copies + 1)
+  # times the time (README, "Redraws"). Off by default: the closed loop's steps would take
+  # that much longer.
+  # noisy copies traced besides the image (0: off) [0..16]
+  copies: 0
+  # the copies' noise, grey levels (2: a change no one can see) [0.1..20]
+  noise_grey_levels: 2.0
+  # the copies' noise comes from this seed [0..2147483647]
+  seed: 0
+
 plans:
   # In the simulated cell a cable width is 4 mm (7.7 px at 1080p); the closed fingers are
   # 16 mm across a push, so a start 1 width from a cable puts a finger's edge on it. 2 widths

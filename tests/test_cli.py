@@ -236,6 +236,8 @@ BAD_CASES: dict[str, BadCase] = {
     ),
     "start_negative": BadCase(("trace", "{d}/scene.png", "--starts=-5,10"), "outside"),
     "start_nan": BadCase(("trace", "{d}/scene.png", "--starts", "nan,10"), "nan"),
+    "redraws_too_many": BadCase(("trace", "{d}/scene.png", "--redraws", "99"), "redraws"),
+    "redraws_not_a_number": BadCase(("trace", "{d}/scene.png", "--redraws", "two"), "'two'"),
     "config_unknown_key": BadCase(
         ("trace", "{d}/scene.png", "--config", "{d}/typo.yaml"), "step_widht"
     ),
@@ -312,6 +314,16 @@ def test_out_is_an_existing_file(
     code, _, err = trace_in_process(capsys, inputs.scene, blocker)
     assert code != 0
     assert one_line(err) and str(blocker) in err and "Traceback" not in err
+
+
+def test_trace_with_redraws_says_which_draw_it_kept(
+    inputs: Inputs, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, out, err = trace_in_process(capsys, inputs.scene, tmp_path / "r", "--redraws", "1")
+    assert code == 0, err
+    assert "redraws: kept" in out
+    doc = json.loads((tmp_path / "r" / "traces.json").read_text(encoding="utf-8"))
+    assert doc["redraws"]["kept"] in (0, 1) and len(doc["redraws"]["untraced_shares"]) == 2
 
 
 # ---------------------------------------------------------------------------------------------

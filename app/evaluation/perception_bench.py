@@ -45,6 +45,7 @@ from app.evaluation.resolved_pairs import resolved_pairs_right
 from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
 from app.perception.pipeline import PerceptionResult, perceive
+from app.perception.redraws import noisy_copy
 from app.perception.untraced import untraced_warning
 from app.progress import show_progress
 from app.scenes.synthetic import cable_mask
@@ -141,18 +142,9 @@ class RowStats:
 
 
 def noisy_copies(image: np.ndarray, sigma: float, seed: int, copies: int) -> list[np.ndarray]:
-    """``copies`` noisy copies of ``image`` (:func:`noisy_copy`); the first is seeded by
+    """``copies`` noisy copies of ``image`` (``redraws.noisy_copy``); the first is seeded by
     ``seed`` itself, so that one copy is the same whatever ``copies`` is."""
     return [noisy_copy(image, sigma, seed + _COPY_SEED_STRIDE * j) for j in range(copies)]
-
-
-def noisy_copy(image: np.ndarray, sigma: float, seed: int) -> np.ndarray:
-    """``image`` with Gaussian noise of ``sigma`` grey levels added (seeded), clipped to its
-    range: a change a person would not see, for the noise check."""
-    rng = np.random.default_rng(seed)
-    top = 65535.0 if image.dtype == np.uint16 else 255.0
-    noisy = image.astype(np.float32) + rng.normal(0.0, sigma, image.shape).astype(np.float32)
-    return np.clip(np.round(noisy), 0.0, top).astype(image.dtype)
 
 
 def _noise_columns(r: RowStats) -> str:

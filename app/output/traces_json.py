@@ -6,7 +6,9 @@ connector whose cable could not be paired, e.g. the odd one out), each divergenc
 ``plan`` (below), each object its ``centre``, ``short_axis`` (unit vector along its short side),
 side lengths ``short_side_px`` / ``long_side_px`` and ``hides_cable`` (a cable enters it,
 whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity``,
-``untraced`` (below) and ``warnings``. Readers of the contract can ignore them.
+``untraced`` (below) and ``warnings``; with redraws on (app/perception/redraws.py),
+``redraws``: ``kept`` (which draw the result is, 0 the image itself) and every draw's
+``untraced_shares``. Readers of the contract can ignore them.
 
 ``untraced`` is the cable in the picture that no trace covers (app/perception/untraced.py):
 ``share`` of the cable's length (0 when the traces explain all of it), ``length_px``, and each
@@ -170,7 +172,14 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
             ],
         },
         "warnings": list(result.warnings),
-    }
+    } | _redraws(result)
+
+
+def _redraws(result: PerceptionResult) -> dict:
+    if not result.draw_untraced_shares:
+        return {}
+    shares = [_r(v, 4) for v in result.draw_untraced_shares]
+    return {"redraws": {"kept": result.draw, "untraced_shares": shares}}
 
 
 def write_traces(result: PerceptionResult, image_name: str, path: str | Path) -> None:

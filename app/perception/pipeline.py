@@ -3,7 +3,8 @@ divergence points -> the motion plan (in pixels) for each point -> the cable no 
 and the foreground objects lying on the cables, with the traces each one hides.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
-the image alone.
+the image alone. With ``redraws.copies`` set, it traces noisy copies of the image too and keeps
+the draw that leaves the least cable untraced (app/perception/redraws.py).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from app.perception.motion_plans import MotionPlan, plan_for
 from app.perception.objects import SceneObject, detect_objects, mark_occlusions
 from app.perception.one_way import one_way_cables, one_way_starts, stop_triggers
 from app.perception.pairing import CableResult, pair_traces
+from app.perception.redraws import copy_seed, kept_draw, noisy_copy
 from app.perception.segmentation import CableMask
 from app.perception.segmenters import segment
 from app.perception.tracer import CableTracer
@@ -77,6 +79,10 @@ class PerceptionResult:
     objects: tuple[SceneObject, ...] = ()
     # The cable in the picture that no trace covers.
     untraced: UntracedCable = NOTHING_UNTRACED
+    # With redraws (app/perception/redraws.py): every draw's untraced share, the image's own
+    # first, and which draw this result is (0: the image itself). Empty without redraws.
+    draw_untraced_shares: tuple[float, ...] = ()
+    draw: int = 0
 
     @property
     def paired_connectors(self) -> set[int]:
@@ -103,6 +109,31 @@ def perceive(
     trace per cable and triggers where traces got lost)."""
     if method not in METHODS:
         raise ValueError(f"perception method must be one of {METHODS}, got {method!r}")
+    if cfg.redraws.copies == 0:
+        return _perceive_once(rgb, cfg, starts, method)
+    t0 = time.perf_counter()
+    draws = [_perceive_once(rgb, cfg, starts, method)]
+    for copy in range(1, cfg.redraws.copies + 1):
+        noisy = noisy_copy(rgb, cfg.redraws.noise_grey_levels, copy_seed(cfg.redraws.seed, copy))
+        draws.append(_perceive_once(noisy, cfg, starts, method))
+    shares = tuple(d.untraced.share for d in draws)
+    k = kept_draw(shares)
+    kept = draws[k]
+    timing = dict(kept.timing_s)
+    # the time is all the draws', so that time per cable says what the answer cost
+    timing["total"] = time.perf_counter() - t0
+    timing["per_cable"] = timing["total"] / max(1, kept.estimated_cables)
+    logger.info("redraws: kept draw %d of %d (untraced shares %s)", k, len(draws), shares)
+    return replace(kept, timing_s=timing, draw_untraced_shares=shares, draw=k)
+
+
+def _perceive_once(
+    rgb: np.ndarray,
+    cfg: PerceptionConfig,
+    starts: Sequence[tuple[float, float]] | None,
+    method: str,
+) -> PerceptionResult:
+    """:func:`perceive` on the image as it is."""
     one_way = method == "one-way"
     t0 = time.perf_counter()
     timing: dict[str, float] = {}

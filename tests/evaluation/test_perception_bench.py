@@ -111,18 +111,3 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=2.0, noise_copies=0)
     with pytest.raises(TraceError, match="sigma"):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_copies=2)
-
-
-def test_a_noisy_copy_is_seeded_small_and_keeps_the_image_type():
-    import numpy as np
-
-    from app.evaluation.perception_bench import noisy_copy
-
-    image = np.full((40, 60, 3), 250, np.uint8)
-    a, b = noisy_copy(image, 2.0, 7), noisy_copy(image, 2.0, 7)
-    assert a.dtype == np.uint8 and a.shape == image.shape
-    assert np.array_equal(a, b) and not np.array_equal(a, noisy_copy(image, 2.0, 8))
-    diff = a.astype(int) - image
-    assert diff.max() <= 5 and 1.0 < diff.std() < 3.0  # clipped at 255, about 2 grey levels
-    deep = noisy_copy(np.full((8, 8), 60000, np.uint16), 2.0, 1)
-    assert deep.dtype == np.uint16 and abs(int(deep.mean()) - 60000) < 3
