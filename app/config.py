@@ -181,6 +181,15 @@ class DivergenceConfig:
     shared_check_widths: float = bounded(
         1.0, 100.0, "the stretch next to a point over which that distance is taken"
     )
+    snap_reach_widths: float = bounded(
+        0.0,
+        10.0,
+        "a point moves to where untraced cable comes this near the stretch its two traces "
+        "shared (0: points stay where the traces part)",
+    )
+    snap_span_widths: float = bounded(
+        1.0, 200.0, "how far along the shared stretch from the point untraced cable is looked for"
+    )
     parting_run_widths: float = bounded(
         0.0,
         200.0,

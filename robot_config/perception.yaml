@@ -122,6 +122,14 @@ divergence:
   shared_line_widths: 0.35
   # over this much of the shared stretch [1..100]
   shared_check_widths: 10.0
+  # Where two cables run over each other for a while, the traces join (or part) at one end of
+  # that stretch and the wrong one leaves its cable at the other, where that cable goes on
+  # alone: cable no trace covers. A point moves along the stretch the two traces shared to
+  # where untraced cable comes near it. Measured: README, "Measured" (the analysis)
+  # untraced cable this near the shared stretch (0: points stay where the traces part) [0..10]
+  snap_reach_widths: 2.0
+  # looked for this far along the shared stretch from the point [1..200]
+  snap_span_widths: 25.0
   # Besides the hierarchy's one point per unresolved trace: where it parts from a trace it
   # ran with for this far and, right there, runs onto a third trace or onto cable no trace
   # covers (a switch of cables). Measured with and without: README, "Measured" (the analysis)

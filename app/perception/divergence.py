@@ -143,9 +143,12 @@ def find_divergence_points(
     cables: Sequence[CableResult],
     width_px: float,
     cfg: DivergenceConfig,
+    untraced: Sequence[np.ndarray] = (),
 ) -> list[DivergencePoint]:
     """Phase 2 for every unresolved trace, then classification by density; see the module
-    docstring. ``width_px`` is the measured cable width (image pixels)."""
+    docstring. ``width_px`` is the measured cable width (image pixels); ``untraced``: the
+    stretches of cable no trace covers (:class:`app.perception.untraced.UntracedCable`), each
+    an (N, 2) array of image pixels."""
     tol = cfg.overlap_widths * width_px
     min_run = max(2, int(cfg.min_overlap_widths * width_px / 3.0))  # paths are ~3 px apart
     run_len = cfg.parting_run_widths * width_px / 3.0
@@ -166,6 +169,22 @@ def find_divergence_points(
         stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len) : k + 1]
         return float(np.median(index.distance(stretch, other, np.inf))) <= line
 
+    bare = [u for u in untraced if len(u)]
+    bare_tree = cKDTree(np.concatenate(bare)) if bare and cfg.snap_reach_widths > 0 else None
+    snap_len = max(1, int(cfg.snap_span_widths * width_px / 3.0))
+    snap_reach = cfg.snap_reach_widths * width_px
+
+    def place(path: np.ndarray, k: int, after: bool) -> np.ndarray:
+        # point k, or where untraced cable leaves the stretch the two shared (module docstring)
+        if bare_tree is not None:
+            stretch = path[k : k + snap_len] if after else path[max(0, k - snap_len + 1) : k + 1]
+            stretch = stretch if after else stretch[::-1]  # nearest to k first
+            dist, _ = bare_tree.query(stretch, distance_upper_bound=snap_reach)
+            hit = np.flatnonzero(np.isfinite(dist))
+            if len(hit):
+                return np.asarray(stretch[hit[0]], np.float64)
+        return np.asarray(path[k], np.float64)
+
     found: list[tuple[np.ndarray, int, int]] = []
     for i, t in enumerate(traces):
         if i in in_pair or len(t.path) < 2:
@@ -182,7 +201,7 @@ def find_divergence_points(
             k = _first_departure(overlaps[j], min_run)
             if k is not None:
                 if on_one_line(t.path, traces[j].path, k, after=False):
-                    point = (t.path[k], j)
+                    point = (place(t.path, k, after=False), j)
                 break
         # (b) a resolved pair on the connector where this trace ended.
         if point is None and t.end_connector is not None:
@@ -190,7 +209,7 @@ def find_divergence_points(
                 if t.end_connector in c.connectors:
                     k = _last_arrival(index.near(t.path, c.path, tol), min_run)
                     if k is not None and on_one_line(t.path, c.path, k, after=True):
-                        point = (t.path[k], c.traces[0])
+                        point = (place(t.path, k, after=True), c.traces[0])
                     break
         # (c) the trace it overlaps most.
         if point is None:
@@ -210,14 +229,14 @@ def find_divergence_points(
                 if not index.inside(traces[j].path, t.path[k], min_run):
                     continue
                 if 0 < k < len(t.path) - 1 and on_one_line(t.path, traces[j].path, k, after=k == s):
-                    point = (t.path[k], j)
+                    point = (place(t.path, k, after=k == s), j)
                 break
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
-            for xy, _, j, k in _partings(i, traces, overlaps, index, min_run, run_len):
+            for _, _, j, k in _partings(i, traces, overlaps, index, min_run, run_len):
                 if on_one_line(t.path, traces[j].path, k, after=False):
-                    found.append((xy, i, j))
+                    found.append((place(t.path, k, after=False), i, j))
     radius = cfg.merge_widths * width_px
     kept = _merge(found, radius)
     contacts = []

@@ -192,10 +192,15 @@ def _perceive_once(
     else:
         cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
     t4 = time.perf_counter()
+    # The cable no trace covers: a measure of the answer, and where divergence points move to.
+    untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
+    t_untraced = time.perf_counter()
     if one_way:
         divergence = stop_triggers(traces, seg.cable_width_px, cfg.divergence)
     else:
-        divergence = find_divergence_points(traces, cables, seg.cable_width_px, cfg.divergence)
+        divergence = find_divergence_points(
+            traces, cables, seg.cable_width_px, cfg.divergence, untraced.stretches
+        )
     t5 = time.perf_counter()
     h, w = rgb.shape[:2]
     cdt = None
@@ -208,7 +213,6 @@ def _perceive_once(
             warnings.append(msg + plan.reason)
             logger.info(warnings[-1])
     t6 = time.perf_counter()
-    untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
     msg = untraced_warning(untraced, cfg.untraced.warn_share)
     if msg is not None:
         warnings.append(msg)
@@ -218,9 +222,9 @@ def _perceive_once(
     objects = mark_occlusions(objects, traces, seg, cfg.objects)
     t8 = time.perf_counter()
     timing["pairing"] = t4 - t3
-    timing["divergence"] = t5 - t4
+    timing["divergence"] = t5 - t_untraced
     timing["plans"] = t6 - t5
-    timing["untraced"] = t7 - t6
+    timing["untraced"] = t_untraced - t4
     timing["analysis"] = t7 - t3
     timing["objects"] = (t_objects - t_hubs) + (t8 - t7)
     timing["total"] = t8 - t0
