@@ -20,6 +20,15 @@ cables part, each staying on its own. So a point counts only where the two trace
 one ran onto the other), lie at a median distance of at most ``shared_line_widths`` (unless
 that is 0).
 
+Where two cables run over each other for a while, the two traces join (or part) at one end of
+that stretch, and the one that went wrong left its own cable at the other end, where that cable
+goes on alone, often as cable no trace covers. So each point moves along the stretch its two
+traces shared (after it where one ran onto the other, before it where they went apart), up to
+``snap_span_widths``, to the first place where untraced cable (``untraced``, the stretches of
+:mod:`app.perception.untraced`) comes within ``snap_reach_widths`` of it (unless that is 0;
+untraced cable lies at least ``untraced.cover_widths`` from every trace, so a reach below that
+moves nothing). With no untraced cable near, the point stays where the traces join or part.
+
 The hierarchy gives one point per unresolved trace, and the comparison it picks often marks
 where the *other* trace went wrong. So, besides it, the *partings* of the unresolved trace are
 points (unless ``parting_run_widths`` is 0): where it and another trace, after running together

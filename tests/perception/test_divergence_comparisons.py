@@ -151,3 +151,35 @@ def test_traces_on_two_touching_cables_that_part_are_no_switch(cfg):
     assert _near(_points(traces, off), parting)
     assert cfg.divergence.shared_line_widths > 0
     assert not _near(_points(traces, cfg), parting), [p.xy for p in _points(traces, cfg)]
+
+
+def test_a_point_moves_to_where_untraced_cable_leaves_the_shared_stretch(cfg):
+    """Trace 0 runs alone along y = 100 and, at x = 400, onto trace 1's path, which it follows
+    to the end. Its own cable did not go that way: it leaves the shared stretch at x = 500 and
+    goes on down, cable no trace covers (the untraced stretch). The two traces join at x = 400,
+    but the wrong turn is at x = 500: there the point goes, not where they joined."""
+    traces = [
+        Trace(0, _on_line(0.0, 900.0, lambda x: 100.0), StopReason.LOST, None),
+        Trace(
+            1,
+            np.vstack(
+                [_polyline((300.0, 300.0), (397.0, 100.0)), _on_line(400, 900, lambda x: 100.0)]
+            ),
+            StopReason.LOST,
+            None,
+        ),
+    ]
+    bare = _polyline((505.0, 110.0), (600.0, 400.0))  # beyond the cover of every trace
+    joined, left = (400.0, 100.0), (500.0, 100.0)
+    div = cfg.divergence
+    cables = pair_traces(traces, div.overlap_widths * WIDTH)
+    assert div.snap_reach_widths > 0
+    moved = find_divergence_points(traces, cables, WIDTH, div, [bare])
+    assert _near(moved, left) and not _near(moved, joined), [p.xy for p in moved]
+    off = dataclasses.replace(div, snap_reach_widths=0.0)
+    stay = find_divergence_points(traces, cables, WIDTH, off, [bare])
+    assert _near(stay, joined) and not _near(stay, left), [p.xy for p in stay]
+    # with nothing untraced, nothing moves
+    assert [p.xy for p in find_divergence_points(traces, cables, WIDTH, div)] == [
+        p.xy for p in stay
+    ]
