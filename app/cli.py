@@ -108,10 +108,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
             f"  cable {cab.id}: connector {a} -> {end}{'  (resolved)' if cab.resolved else ''}"
         )
     t = result.timing_s
+    draws = len(result.draw_untraced_shares)
+    stages = "the kept draw's " if draws else ""
     lines.append(
-        f"time {t['total']:.3f} s (segmentation {t['segmentation']:.3f}, connectors "
-        f"{t['connectors']:.3f}, tracing {t['tracing']:.3f}, analysis {t['analysis']:.3f}), "
-        f"{t['per_cable']:.3f} s per cable"
+        f"time {t['total']:.3f} s{f' for {draws} draws' if draws else ''} ({stages}segmentation "
+        f"{t['segmentation']:.3f}, connectors {t['connectors']:.3f}, tracing "
+        f"{t['tracing']:.3f}, analysis {t['analysis']:.3f}), {t['per_cable']:.3f} s per cable"
     )
     if kinds:
         planned = [p for p in result.plans if not isinstance(p, NoPlan)]

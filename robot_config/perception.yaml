@@ -166,9 +166,9 @@ untraced:
 
 redraws:
   # The answer drawn again from copies of the image with a little seeded noise, keeping the
-  # draw that leaves the least cable untraced: about 3-4 points more per tier for (copies + 1)
-  # times the time (README, "Redraws"). Off by default: the closed loop's steps would take
-  # that much longer.
+  # draw that leaves the least cable untraced: about 2-3 points more per tier for 5-6 times
+  # the time with 4 copies (README, "Redraws"). Off by default: the closed loop's steps would
+  # take that much longer.
   # noisy copies traced besides the image (0: off) [0..16]
   copies: 0
   # the copies' noise, grey levels (2: a change no one can see) [0.1..20]

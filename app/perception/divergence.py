@@ -16,18 +16,21 @@ The divergence point is where the two go from overlapping (closer than ``overlap
 apart. Two traces that ran over one cable ran on one line; two that ran over two cables touching
 side by side come within the overlap distance too, about half a width apart, and part where the
 cables part, each staying on its own. So a point counts only where the two traces, over the
-``shared_check_widths`` they shared next to it (before it where they went apart, after it where
-one ran onto the other), lie at a median distance of at most ``shared_line_widths`` (unless
-that is 0).
+``shared_check_widths`` next to it on the side they shared (before it where they went apart,
+after it where one ran onto the other), lie at a median distance of at most
+``shared_line_widths`` (unless that is 0); a stretch shared for less than about half that does
+not pass. A point that does not pass is dropped: rules (a) and (b) then give way to the next
+rule, and rule (c) to none (its next largest overlap is not tried).
 
 Where two cables run over each other for a while, the two traces join (or part) at one end of
 that stretch, and the one that went wrong left its own cable at the other end, where that cable
 goes on alone, often as cable no trace covers. So each point moves along the stretch its two
-traces shared (after it where one ran onto the other, before it where they went apart), up to
-``snap_span_widths``, to the first place where untraced cable (``untraced``, the stretches of
-:mod:`app.perception.untraced`) comes within ``snap_reach_widths`` of it (unless that is 0;
-untraced cable lies at least ``untraced.cover_widths`` from every trace, so a reach below that
-moves nothing). With no untraced cable near, the point stays where the traces join or part.
+traces shared (after it where one ran onto the other, before it where they went apart; as far
+as they stay within the overlap distance, and up to ``snap_span_widths``) to the first place
+where untraced cable (``untraced``, the stretches of :mod:`app.perception.untraced`) comes
+within ``snap_reach_widths`` of it (unless that is 0; untraced cable lies at least
+``untraced.cover_widths`` from every trace, so a reach below that moves nothing). With no
+untraced cable near, the point stays where the traces join or part.
 
 The hierarchy gives one point per unresolved trace, and the comparison it picks often marks
 where the *other* trace went wrong. So, besides it, the *partings* of the unresolved trace are
@@ -170,24 +173,30 @@ def find_divergence_points(
     index = _PathIndex()
     shared_len = max(2, int(cfg.shared_check_widths * width_px / 3.0))
     line = cfg.shared_line_widths * width_px
-
-    def on_one_line(path: np.ndarray, other: np.ndarray, k: int, after: bool) -> bool:
-        # the stretch the two shared next to point k ran on one line (module docstring)
-        if line <= 0:
-            return True
-        stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len) : k + 1]
-        return float(np.median(index.distance(stretch, other, np.inf))) <= line
-
     bare = [u for u in untraced if len(u)]
     bare_tree = cKDTree(np.concatenate(bare)) if bare and cfg.snap_reach_widths > 0 else None
     snap_len = max(1, int(cfg.snap_span_widths * width_px / 3.0))
     snap_reach = cfg.snap_reach_widths * width_px
 
-    def place(path: np.ndarray, k: int, after: bool) -> np.ndarray:
+    def shared(path: np.ndarray, other: np.ndarray, k: int, after: bool, n: int) -> np.ndarray:
+        # up to n points of the stretch the two share next to point k (k first), after k or
+        # before it, as far as the path stays within the overlap distance of the other
+        window = path[k : k + n] if after else path[max(0, k - n + 1) : k + 1][::-1]
+        near = index.near(window, other, tol)
+        near[0] = True  # k itself: the last (or first) shared point
+        return window[: int(np.argmin(near)) if not near.all() else len(window)]
+
+    def on_one_line(path: np.ndarray, other: np.ndarray, k: int, after: bool) -> bool:
+        # the stretch the two shared next to point k ran on one line (module docstring)
+        if line <= 0:
+            return True
+        stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len + 1) : k + 1]
+        return float(np.median(index.distance(stretch, other, np.inf))) <= line
+
+    def place(path: np.ndarray, other: np.ndarray, k: int, after: bool) -> np.ndarray:
         # point k, or where untraced cable leaves the stretch the two shared (module docstring)
         if bare_tree is not None:
-            stretch = path[k : k + snap_len] if after else path[max(0, k - snap_len + 1) : k + 1]
-            stretch = stretch if after else stretch[::-1]  # nearest to k first
+            stretch = shared(path, other, k, after, snap_len)
             dist, _ = bare_tree.query(stretch, distance_upper_bound=snap_reach)
             hit = np.flatnonzero(np.isfinite(dist))
             if len(hit):
@@ -210,7 +219,7 @@ def find_divergence_points(
             k = _first_departure(overlaps[j], min_run)
             if k is not None:
                 if on_one_line(t.path, traces[j].path, k, after=False):
-                    point = (place(t.path, k, after=False), j)
+                    point = (place(t.path, traces[j].path, k, after=False), j)
                 break
         # (b) a resolved pair on the connector where this trace ended.
         if point is None and t.end_connector is not None:
@@ -218,7 +227,7 @@ def find_divergence_points(
                 if t.end_connector in c.connectors:
                     k = _last_arrival(index.near(t.path, c.path, tol), min_run)
                     if k is not None and on_one_line(t.path, c.path, k, after=True):
-                        point = (place(t.path, k, after=True), c.traces[0])
+                        point = (place(t.path, c.path, k, after=True), c.traces[0])
                     break
         # (c) the trace it overlaps most.
         if point is None:
@@ -238,14 +247,14 @@ def find_divergence_points(
                 if not index.inside(traces[j].path, t.path[k], min_run):
                     continue
                 if 0 < k < len(t.path) - 1 and on_one_line(t.path, traces[j].path, k, after=k == s):
-                    point = (place(t.path, k, after=k == s), j)
+                    point = (place(t.path, traces[j].path, k, after=k == s), j)
                 break
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
             for _, _, j, k in _partings(i, traces, overlaps, index, min_run, run_len):
                 if on_one_line(t.path, traces[j].path, k, after=False):
-                    found.append((place(t.path, k, after=False), i, j))
+                    found.append((place(t.path, traces[j].path, k, after=False), i, j))
     radius = cfg.merge_widths * width_px
     kept = _merge(found, radius)
     contacts = []

@@ -120,7 +120,8 @@ def perceive(
     k = kept_draw(shares)
     kept = draws[k]
     timing = dict(kept.timing_s)
-    # the time is all the draws', so that time per cable says what the answer cost
+    # total and per cable are all the draws' (what the answer cost); the stages' times stay the
+    # kept draw's own
     timing["total"] = time.perf_counter() - t0
     timing["per_cable"] = timing["total"] / max(1, kept.estimated_cables)
     logger.info("redraws: kept draw %d of %d (untraced shares %s)", k, len(draws), shares)

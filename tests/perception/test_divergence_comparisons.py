@@ -183,3 +183,29 @@ def test_a_point_moves_to_where_untraced_cable_leaves_the_shared_stretch(cfg):
     assert [p.xy for p in find_divergence_points(traces, cables, WIDTH, div)] == [
         p.xy for p in stay
     ]
+
+
+def test_a_point_moves_only_along_the_stretch_the_two_shared(cfg):
+    """Trace 1 comes onto trace 0's line at x = 400 and leaves it again at x = 453; untraced
+    cable comes near trace 0 only at x = 530, past the end of what the two shared: the points
+    stay where the traces join and part."""
+    traces = [
+        Trace(0, _on_line(0.0, 900.0, lambda x: 100.0), StopReason.LOST, None),
+        Trace(
+            1,
+            np.vstack(
+                [
+                    _polyline((300.0, 300.0), (397.0, 100.0)),
+                    _on_line(400.0, 453.0, lambda x: 100.0),
+                    _polyline((456.0, 104.0), (600.0, 300.0)),
+                ]
+            ),
+            StopReason.LOST,
+            None,
+        ),
+    ]
+    bare = _polyline((530.0, 110.0), (600.0, 400.0))
+    div = cfg.divergence
+    cables = pair_traces(traces, div.overlap_widths * WIDTH)
+    points = find_divergence_points(traces, cables, WIDTH, div, [bare])
+    assert points and all(p.xy[0] < 470.0 for p in points), [p.xy for p in points]

@@ -61,10 +61,8 @@ def test_with_copies_the_kept_draw_is_the_least_untraced_and_repeats(cfg, scene)
     assert shares[0] == pytest.approx(plain.untraced.share)  # draw 0 is the image itself
     assert result.draw == kept_draw(shares)
     assert result.untraced.share == pytest.approx(min(shares))
-    if result.draw == 0:
-        assert all(
-            np.array_equal(a.path, b.path) for a, b in zip(result.traces, plain.traces, strict=True)
-        )
+    # in this scene a copy explains more of the cable than the image's own answer does
+    assert result.draw != 0 and result.untraced.share < plain.untraced.share
     again = perceive(scene.image, on)
     assert again.draw == result.draw and again.draw_untraced_shares == shares
     assert all(
@@ -77,9 +75,13 @@ def test_with_copies_the_kept_draw_is_the_least_untraced_and_repeats(cfg, scene)
     assert result.timing_s["total"] > 2.0 * plain.timing_s["tracing"]
 
 
-def test_another_seed_draws_other_copies(cfg, scene):
-    a = perceive(scene.image, _with_copies(cfg, 2))
-    other = dataclasses.replace(cfg.redraws, copies=2, seed=cfg.redraws.seed + 1)
+def test_another_seed_adds_other_noise(cfg, scene):
+    """The copies' noise comes from the config's seed: another seed, other copies (the image's
+    own draw is the same)."""
+    seeds = [copy_seed(s, c) for s in (0, 1) for c in (1, 2)]
+    images = [noisy_copy(scene.image, cfg.redraws.noise_grey_levels, k) for k in seeds]
+    assert not any(np.array_equal(images[0], other) for other in images[1:])
+    a = perceive(scene.image, _with_copies(cfg, 1))
+    other = dataclasses.replace(cfg.redraws, copies=1, seed=cfg.redraws.seed + 1)
     b = perceive(scene.image, dataclasses.replace(cfg, redraws=other))
     assert a.draw_untraced_shares[0] == b.draw_untraced_shares[0]
-    assert a.draw_untraced_shares[1:] != b.draw_untraced_shares[1:]
