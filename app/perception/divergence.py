@@ -190,7 +190,7 @@ def find_divergence_points(
         # the stretch the two shared next to point k ran on one line (module docstring)
         if line <= 0:
             return True
-        stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len + 1) : k + 1]
+        stretch = path[k : k + shared_len] if after else path[max(0, k - shared_len) : k + 1]
         return float(np.median(index.distance(stretch, other, np.inf))) <= line
 
     def place(path: np.ndarray, other: np.ndarray, k: int, after: bool) -> np.ndarray:
