@@ -312,13 +312,18 @@ def _write_table(rows: Sequence[tuple[str, str]], footer: str) -> None:
 
 
 def _redraw_count(text: str) -> int:
+    from app.config import RedrawConfig
+
+    lo, hi = next(f for f in dataclasses.fields(RedrawConfig) if f.name == "copies").metadata[
+        "range"
+    ]
     try:
         k = int(text)
     except ValueError:
         k = -1
-    if not 0 <= k <= 16:
+    if not lo <= k <= hi:
         raise argparse.ArgumentTypeError(
-            f"redraws must be a whole number from 0 to 16, got {text!r}"
+            f"redraws must be a whole number from {lo} to {hi}, got {text!r}"
         )
     return k
 

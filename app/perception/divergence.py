@@ -252,7 +252,7 @@ def find_divergence_points(
         if point is not None:
             found.append((np.asarray(point[0], np.float64), i, point[1]))
         if run_len > 0:
-            for _, _, j, k in _partings(i, traces, overlaps, index, min_run, run_len):
+            for j, k in _partings(i, traces, overlaps, index, min_run, run_len):
                 if on_one_line(t.path, traces[j].path, k, after=False):
                     found.append((place(t.path, traces[j].path, k, after=False), i, j))
     radius = cfg.merge_widths * width_px
@@ -322,8 +322,8 @@ def _partings(
     run_len: float,
 ):
     """The partings of trace ``i`` that look like a switch of cables (module docstring), as
-    ``(xy, i, j, k)`` with ``j`` the trace it parted from and ``k`` the index of the point on
-    trace ``i``. ``overlaps``: for each other trace, which points of trace ``i`` it overlaps.
+    ``(j, k)``: ``j`` the trace it parted from, ``k`` the index of the point on trace ``i``.
+    ``overlaps``: for each other trace, which points of trace ``i`` it overlaps.
     Lengths are in path points (``min_run``: the shortest shared stretch, 3 widths).
 
     "Right there" is within ``2 * min_run`` of the parting for a third trace that starts to
@@ -350,7 +350,7 @@ def _partings(
             onto_third = any(abs(q - k) <= 2 * min_run and n != j for q, n in joins)
             onto_bare = not covered[k + 1 : k + 1 + 3 * min_run].any()
             if onto_third or onto_bare:
-                out.append((np.asarray(path[k], np.float64), i, j, k))
+                out.append((j, k))
     return out
 
 
