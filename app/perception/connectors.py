@@ -130,17 +130,16 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     found.sort(key=lambda f: (f[0], f[1][1], f[1][0]))
     plugs = _plug_blobs(seg, [f[1] for f in found], labels)
     assigned = _assign_exits(
-        [
-            _plug_exit_candidates(seg, plugs, i, f[1], labels) if f[4] is None else []
-            for i, f in enumerate(found)
-        ],
+        [_plug_exit_candidates(seg, plugs, i, f[1], labels) for i, f in enumerate(found)],
         [f[2] for f in found],
         w,
     )
     connectors = []
     for i, (hub, xy, heading, score, preset_exit) in enumerate(found):
         exit_xy = None
-        ex = (preset_exit, heading) if preset_exit is not None else assigned[i]
+        ex = assigned[i]
+        if ex is None and preset_exit is not None:
+            ex = (preset_exit, heading)
         if ex is not None:
             exit_work, heading = ex
             exit_xy = tuple(float(v) for v in seg.to_image(exit_work))
@@ -218,6 +217,9 @@ def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.nda
     thick[hub_labels > 0] = 0
     _, comp = cv2.connectedComponents(thick, connectivity=8)
     plugs = np.zeros(seg.mask.shape, np.int32)
+    # how far each plug pixel is from the connector it went to (two plugs side by side can
+    # be one thick component: each pixel goes to the nearer connector)
+    nearest = np.full(seg.mask.shape, np.inf)
     r = int(math.ceil(4.0 * w))
     for i, p in enumerate(points):
         x, y = int(round(p[0])), int(round(p[1]))
@@ -233,10 +235,12 @@ def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.nda
         label = win[ys[j], xs[j]]
         # The plug: that thick component, but only its part near the connector (a crossing
         # right beside the plug must not be taken for it).
-        sel = (win == label) & (plugs[y0 : y + r + 1, x0 : x + r + 1] == 0)
-        yy, xx = np.nonzero(sel)
-        near = (xx + x0 - p[0]) ** 2 + (yy + y0 - p[1]) ** 2 <= r * r
-        plugs[yy[near] + y0, xx[near] + x0] = i + 1
+        yy, xx = np.nonzero(win == label)
+        yy, xx = yy + y0, xx + x0
+        dist = np.hypot(xx - p[0], yy - p[1])
+        sel = (dist <= r) & (dist < nearest[yy, xx])
+        plugs[yy[sel], xx[sel]] = i + 1
+        nearest[yy[sel], xx[sel]] = dist[sel]
     return plugs
 
 
@@ -285,8 +289,8 @@ def _plug_exit_candidates(
         if near.sum() < w:
             continue
         v = np.array([bx[near].mean() + x0, by[near].mean() + y0]) - e
-        if np.dot(v, away) < 0:
-            continue  # that cable runs back along the plug, not out of it
+        if np.dot(v, away) < -0.5 * np.linalg.norm(v) * np.linalg.norm(away):
+            continue  # that cable runs back over the plug, not out of it
         out.append((e, math.atan2(v[1], v[0])))
     return out
 

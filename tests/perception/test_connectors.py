@@ -206,3 +206,60 @@ def test_a_cable_stopping_a_plug_and_more_short_of_its_hub_is_still_plugged_in(c
     near_gap = [c for c in result.connectors if abs(c.xy[1] - end_y) < 3 * u and c.xy[0] > w / 2]
     assert len(near_gap) == 1 and near_gap[0].hub == 1, result.connectors
     assert len([cab for cab in result.cables if cab.resolved]) == 2
+
+
+def _bezier(p0, p1, p2, p3, n: int = 200) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    return (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
+
+
+def _cable_curling_into_its_plug(u: float, dip: float, seed: int) -> np.ndarray:
+    """An RGB scene drawn like another renderer's: grey plugs standing 1.5 widths off their
+    hubs, and at the right hub the top cable comes down past its own plug, to just above the
+    plug below, and curls back up into its plug's lower corner; the bottom cable runs
+    straight into the plug below. ``dip``: how far (widths) the curl stays above that plug."""
+    w, h = 960, 540
+    hubs = hubs_for(w, h, u)
+    (_, _, left_x1, _), (right_x0, _, _, _) = hubs
+    plug_len, plug_w, gap = 3.0 * u, 2.0 * u, 1.5 * u
+    ya, yb = h / 2 - 1.6 * u, h / 2 + 1.6 * u
+    mouth = right_x0 - gap - plug_len  # where the right plugs' cables go in
+    start_a = np.array([left_x1 + gap + 0.5 * plug_len, ya])
+    start_b = np.array([left_x1 + gap + 0.5 * plug_len, yb])
+    low = np.array([mouth - 0.3 * u, yb - (0.5 + dip) * u - 0.5 * plug_w])
+    tip_a, tip_b = np.array([mouth + 0.6 * plug_len, ya]), np.array([mouth + 0.6 * plug_len, yb])
+    top, bottom = np.array([w / 2, ya - 10 * u]), np.array([w / 2, yb + 10 * u])
+    a = np.concatenate(
+        [
+            _bezier(start_a, start_a + [8 * u, 0], top - [12 * u, 0], top),
+            _bezier(top, top + [12 * u, 0], low + [-8 * u, -6 * u], low)[1:],
+            _bezier(low, low + [2 * u, 1.0 * u], tip_a - [1.5 * u, 0], tip_a, 60)[1:],
+        ]
+    )
+    b = np.concatenate(
+        [
+            _bezier(start_b, start_b + [8 * u, 0], bottom - [12 * u, 0], bottom),
+            _bezier(bottom, bottom + [12 * u, 0], tip_b - [12 * u, 0], tip_b)[1:],
+        ]
+    )
+    rgb = render_paths([a, b], spec(w, h, u), seed=seed).image.copy()
+    table = np.median(rgb[5:40, 5:40].reshape(-1, 3), axis=0)
+    for x0, y0, x1, y1 in hubs:
+        cv2.rectangle(rgb, (int(x0), int(y0)), (int(x1), int(y1)), (table * 0.35).tolist(), -1)
+    for y in (ya, yb):
+        for x0, x1 in ((left_x1 + gap, left_x1 + gap + plug_len), (mouth, right_x0 - gap)):
+            corner0 = (int(x0), int(round(y - plug_w / 2)))
+            corner1 = (int(x1), int(round(y + plug_w / 2)))
+            cv2.rectangle(rgb, corner0, corner1, (200, 200, 200), -1)
+    return rgb
+
+
+def test_a_cable_curling_into_its_plug_past_the_next_one_keeps_its_own_plug(cfg):
+    """Where a cable comes into its plug from the side, past the mouth of the plug beside it,
+    each plug's trace must start along the cable that goes into that plug (where the cable
+    leaves it), not along its neighbour's: then both cables resolve, from plug to plug."""
+    for u, dip in ((5.0, 1.0), (6.0, 0.5), (6.0, 1.0), (7.0, 0.5)):
+        result = perceive(_cable_curling_into_its_plug(u, dip, seed=0), cfg)
+        assert len(result.connectors) == 4, (u, dip)
+        resolved = sorted(sorted(cab.connectors) for cab in result.cables if cab.resolved)
+        assert resolved == [[0, 2], [1, 3]], (u, dip, result.cables)
