@@ -101,6 +101,13 @@ def cmd_trace(args: argparse.Namespace) -> int:
         shares = ", ".join(f"{100 * v:.1f}%" for v in result.draw_untraced_shares)
         which = "the image itself" if result.draw == 0 else f"noisy copy {result.draw}"
         lines.append(f"redraws: kept {which} (untraced cable per draw: {shares})")
+    if result.second_tries:
+        first, last = result.second_tries[0].before, result.second_tries[-1].after
+        lines.append(
+            f"second tries: {len(result.second_tries)} kept (resolved pairs {first.resolved} -> "
+            f"{last.resolved}, untraced cable {100 * first.untraced_share:.1f}% -> "
+            f"{100 * last.untraced_share:.1f}%)"
+        )
     for cab in result.cables:
         a, b = cab.connectors
         end = f"connector {b}" if b is not None else f"stopped ({cab.stop.value.replace('_', ' ')})"

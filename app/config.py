@@ -240,6 +240,36 @@ class RedrawConfig:
 
 
 @dataclass(frozen=True)
+class SecondTryConfig:
+    """Second tries along the other branch at divergence points
+    (app/perception/second_tries.py)."""
+
+    passes: int = bounded(
+        0, 10, "passes over the divergence points, until one keeps nothing (0: no second tries)"
+    )
+    branches: int = bounded(1, 4, "other branches tried at a point, best covered first")
+    connector_ends_too: bool = field(
+        metadata={"doc": "traces that ended at a connector get second tries too"}
+    )
+    probe_widths: float = bounded(1.0, 10.0, "a branch has cable this far ahead of the point")
+    min_coverage: float = bounded(0.5, 1.0, "the share of that probe on cable")
+    min_turn_deg: float = bounded(
+        5.0, 90.0, "a branch differs from the one the trace took by at least this"
+    )
+    max_turn_deg: float = bounded(
+        10.0, 150.0, "branches are looked for this far either side of the way the trace came in"
+    )
+    pair_agreement: float = bounded(
+        0.0,
+        1.0,
+        "a resolved pair counts when each trace lies on the other for at least this share",
+    )
+    untraced_gain: float = bounded(
+        0.0, 0.2, "a try is kept when it leaves at least this share of the cable less untraced"
+    )
+
+
+@dataclass(frozen=True)
 class PlanConfig:
     """Motion plans in pixels: the Cable Distance Transform, its ridges, Divergence Push and
     Cluster Dilation (app/perception/cable_distance.py, push_plan.py, dilation_plan.py)."""
@@ -363,6 +393,7 @@ class PerceptionConfig:
     divergence: DivergenceConfig
     untraced: UntracedConfig
     redraws: RedrawConfig
+    second_tries: SecondTryConfig
     plans: PlanConfig
     objects: ObjectsConfig
 

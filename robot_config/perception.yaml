@@ -176,6 +176,34 @@ redraws:
   # the copies' noise comes from this seed [0..2147483647]
   seed: 0
 
+second_tries:
+  # Where two traces went apart, each is traced again along the other branch there, and the
+  # try is kept when the answer explains more of the picture with it (less untraced cable) and
+  # has no fewer agreeing pairs. Off by default: on the four foreign samples it gains 6.6
+  # points, on the project's own scenes it loses up to 9.5 a tier (the cable a try covers is
+  # often another cable's, a right trace moved onto it); trying only the traces that did not
+  # end at a connector changes almost nothing. Measured: README, "Second tries"
+  # passes over the divergence points, until one keeps nothing (0: off) [0..10]
+  passes: 0
+  # other branches tried at a point, best covered first [1..4]
+  branches: 2
+  # traces that ended at a connector get second tries too (false: only the traces that got
+  # lost, ran into a hub or back to their own hub, looped or left the picture)
+  connector_ends_too: true
+  # a branch has cable this far ahead of the point [1..10]
+  probe_widths: 3.0
+  # the share of that probe on cable [0.5..1]
+  min_coverage: 0.85
+  # a branch differs from the one the trace took by at least this [5..90]
+  min_turn_deg: 20.0
+  # branches are looked for this far either side of the way the trace came in [10..150]
+  max_turn_deg: 75.0
+  # a resolved pair counts when each trace lies on the other for at least this share (two
+  # traces that end at each other but went different ways between are no evidence) [0..1]
+  pair_agreement: 0.8
+  # a try is kept when it leaves at least this share of the cable less untraced [0..0.2]
+  untraced_gain: 0.005
+
 plans:
   # In the simulated cell a cable width is 4 mm (7.7 px at 1080p); the closed fingers are
   # 16 mm across a push, so a start 1 width from a cable puts a finger's edge on it. 2 widths

@@ -4,8 +4,9 @@ divergence points (an orange diamond for a tangential crossing, a magenta ring f
 the foreground objects (yellow and black outlines, thicker and labelled with the traces they
 hide where they hide some) and the divergence points' plans: a Divergence Push as a cyan arrow
 along its path from the start dot, a Cluster Dilation as a cyan cross at p* with a ring of its
-clearance, the cable that no trace covers in red dashes, and optionally the ridges of the Cable
-Distance Transform in green."""
+clearance, the cable that no trace covers in red dashes, a small white square where a second try
+was kept (app/perception/second_tries.py), and optionally the ridges of the Cable Distance
+Transform in green."""
 
 from __future__ import annotations
 
@@ -170,6 +171,10 @@ def draw_overlay(
                 cv2.LINE_AA,
             )
     _draw_plans(out, result, unit)
+    for t in result.second_tries:
+        x, y = (int(v) for v in np.round(t.xy))
+        r = int(4 * unit)
+        cv2.rectangle(out, (x - r, y - r), (x + r, y + r), (255, 255, 255), max(1, int(unit)))
     paired = result.paired_connectors
     for c in result.connectors:
         xy = tuple(int(v) for v in np.round(c.xy))

@@ -8,7 +8,10 @@ side lengths ``short_side_px`` / ``long_side_px`` and ``hides_cable`` (a cable e
 whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity``,
 ``untraced`` (below) and ``warnings``; with redraws on (app/perception/redraws.py),
 ``redraws``: ``kept`` (which draw the result is, 0 the image itself) and every draw's
-``untraced_shares``. Readers of the contract can ignore them.
+``untraced_shares``; ``second_tries`` (app/perception/second_tries.py): every kept second try,
+its ``trace`` (the index in connector order, which is its start connector's), the ``point``
+it was traced again from, its ``heading_rad``, and the answer's ``resolved`` pairs and
+``untraced_share`` before and after it. Readers of the contract can ignore them.
 
 ``untraced`` is the cable in the picture that no trace covers (app/perception/untraced.py):
 ``share`` of the cable's length (0 when the traces explain all of it), ``length_px``, and each
@@ -172,6 +175,16 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
             ],
         },
         "warnings": list(result.warnings),
+        "second_tries": [
+            {
+                "trace": t.trace,
+                "point": _xy(t.xy),
+                "heading_rad": _r(t.heading_rad, 4),
+                "resolved": [t.before.resolved, t.after.resolved],
+                "untraced_share": [_r(t.before.untraced_share, 4), _r(t.after.untraced_share, 4)],
+            }
+            for t in result.second_tries
+        ],
     } | _redraws(result)
 
 

@@ -4,7 +4,9 @@ and the foreground objects lying on the cables, with the traces each one hides.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
 the image alone. With ``redraws.copies`` set, it traces noisy copies of the image too and keeps
-the draw that leaves the least cable untraced (app/perception/redraws.py).
+the draw that leaves the least cable untraced (app/perception/redraws.py); with
+``second_tries.passes`` set, it traces again along the other branch at each divergence point and
+keeps what makes the answer explain more of the picture (app/perception/second_tries.py).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from app.perception.objects import SceneObject, detect_objects, mark_occlusions
 from app.perception.one_way import one_way_cables, one_way_starts, stop_triggers
 from app.perception.pairing import CableResult, pair_traces
 from app.perception.redraws import copy_seed, kept_draw, noisy_copy
+from app.perception.second_tries import Consistency, SecondTry, agreeing_pairs, second_tries
 from app.perception.segmentation import CableMask
 from app.perception.segmenters import segment
 from app.perception.tracer import CableTracer
@@ -83,6 +86,9 @@ class PerceptionResult:
     # first, and which draw this result is (0: the image itself). Empty without redraws.
     draw_untraced_shares: tuple[float, ...] = ()
     draw: int = 0
+    # The kept second tries along the other branch at divergence points
+    # (app/perception/second_tries.py), in the order they were kept.
+    second_tries: tuple[SecondTry, ...] = ()
 
     @property
     def paired_connectors(self) -> set[int]:
@@ -171,6 +177,7 @@ def _perceive_once(
     timing["connectors"] = (t2 - t1) - (t_objects - t_hubs)
 
     traces: list[Trace] = []
+    tracer = None
     if connectors and not seg.is_empty:
         tracer = CableTracer(
             seg,
@@ -188,10 +195,8 @@ def _perceive_once(
     timing["tracing"] = t3 - t2
 
     # Analysis (METHOD.md steps 5-8): pairs, divergence points, and a plan for each point.
-    if one_way:
-        cables = one_way_cables(traces)
-    else:
-        cables = pair_traces(traces, cfg.divergence.overlap_widths * seg.cable_width_px)
+    agree_px = cfg.divergence.overlap_widths * seg.cable_width_px
+    cables = one_way_cables(traces) if one_way else pair_traces(traces, agree_px)
     t4 = time.perf_counter()
     # The cable no trace covers: a measure of the answer, and where divergence points move to.
     untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
@@ -203,6 +208,32 @@ def _perceive_once(
             traces, cables, seg.cable_width_px, cfg.divergence, untraced.stretches
         )
     t5 = time.perf_counter()
+    tries: list[SecondTry] = []
+    if not one_way and divergence and tracer is not None and cfg.second_tries.passes > 0:
+
+        def consistency_of(answer: Sequence[Trace]) -> Consistency:
+            pairs = pair_traces(answer, agree_px)
+            resolved = agreeing_pairs(pairs, answer, agree_px, cfg.second_tries.pair_agreement)
+            share = find_untraced_cable(seg, answer, hubs, connectors, cfg.untraced).share
+            return Consistency(resolved, share)
+
+        def points_of(answer: Sequence[Trace]):
+            again = pair_traces(answer, agree_px)
+            bare = find_untraced_cable(seg, answer, hubs, connectors, cfg.untraced).stretches
+            found = find_divergence_points(answer, again, seg.cable_width_px, cfg.divergence, bare)
+            return [(d.xy, d.traces) for d in found]
+
+        first = [(d.xy, d.traces) for d in divergence]
+        traces, tries = second_tries(
+            tracer, seg, connectors, traces, first, points_of, consistency_of, cfg.second_tries
+        )
+        if tries:
+            cables = pair_traces(traces, agree_px)
+            untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
+            divergence = find_divergence_points(
+                traces, cables, seg.cable_width_px, cfg.divergence, untraced.stretches
+            )
+    t_tries = time.perf_counter()
     h, w = rgb.shape[:2]
     cdt = None
     if divergence:
@@ -224,7 +255,8 @@ def _perceive_once(
     t8 = time.perf_counter()
     timing["pairing"] = t4 - t3
     timing["divergence"] = t5 - t_untraced
-    timing["plans"] = t6 - t5
+    timing["second_tries"] = t_tries - t5
+    timing["plans"] = t6 - t_tries
     timing["untraced"] = t_untraced - t4
     timing["analysis"] = t7 - t3
     timing["objects"] = (t_objects - t_hubs) + (t8 - t7)
@@ -248,6 +280,7 @@ def _perceive_once(
         cdt=cdt,
         objects=objects,
         untraced=untraced,
+        second_tries=tuple(tries),
     )
     timing["per_cable"] = timing["total"] / max(1, result.estimated_cables)
     return result

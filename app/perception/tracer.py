@@ -361,8 +361,6 @@ class CableTracer:
     def trace(self, connector: Connector) -> Trace:
         """Trace the cable that starts at ``connector``."""
         self._guide_before = None
-        cfg = self._cfg
-        w = self._width
         start_xy = tuple(float(v) for v in self._seg.to_work(np.array(connector.xy)))
         points = [start_xy]
         if connector.exit_xy is not None:
@@ -381,10 +379,35 @@ class CableTracer:
             heading = self._initial_heading(x, y)
             if heading is None:
                 return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
+        return self._follow(connector, points, x, y, heading, 0.0)
+
+    def trace_on(self, connector: Connector, prefix: np.ndarray, heading: float) -> Trace:
+        """The trace from ``connector`` that ran along ``prefix`` (image pixels, from the
+        connector; at least two points) and goes on from its last point along ``heading``
+        (radians, image axes), as :meth:`trace` would go on from there."""
+        self._guide_before = None
+        work = self._seg.to_work(np.asarray(prefix, np.float64))
+        points = [(float(px), float(py)) for px, py in work]
+        travelled = float(np.linalg.norm(np.diff(work, axis=0), axis=1).sum())
+        x, y = points[-1]
+        return self._follow(connector, points, x, y, heading, travelled)
+
+    def _follow(
+        self,
+        connector: Connector,
+        points: list[tuple[float, float]],
+        x: float,
+        y: float,
+        heading: float,
+        travelled: float,
+    ) -> Trace:
+        """Go on from (x, y) along ``heading`` (working coordinates), the trace so far being
+        ``points``, ``travelled`` long, until the trace stops."""
+        cfg = self._cfg
+        w = self._width
         curvature = 0.0
         visits: dict[tuple[int, int, int], int] = {}
         last_key: tuple[int, int, int] | None = None
-        travelled = 0.0
         arrive = cfg.arrive_radius_widths * w
         # A cable is much longer than the spacing of a hub's plugs: a trace cannot end at a
         # connector right after it set out (it would be a jump to the neighbouring plug).
