@@ -93,23 +93,30 @@ def _fork_answer(stop: StopReason = StopReason.LOST):
     return seg, connectors, [straight, other]
 
 
+POINT = [((200.0, 100.0), (0, 1))]  # the fork, where traces 0 and 1 went apart
+
+
+def _run(tracer, answer, consistency, cfg):
+    """second_tries on ``answer`` (seg, connectors, traces) at the fork's point."""
+    seg, connectors, traces = answer
+    return second_tries(tracer, seg, connectors, traces, POINT, lambda a: [], consistency, cfg)
+
+
 def _pairs(answer) -> int:
     ends = {t.start_connector: t.end_connector for t in answer}
     return sum(1 for a, b in ends.items() if b is not None and ends.get(b) == a) // 2
 
 
 def test_a_second_try_that_explains_more_of_the_picture_is_kept(second_cfg):
-    seg, connectors, traces = _fork_answer()
+    answer = _fork_answer()
+    traces = answer[2]
     tracer = _StubTracer(ends=[1])  # along the branch, trace 0 now ends at connector 1
 
     def consistency(answer):
         # the branch is cable no trace covered: covered now
         return Consistency(_pairs(answer), 0.0 if answer[0].end_connector == 1 else 0.2)
 
-    point = [((200.0, 100.0), (0, 1))]
-    out, kept = second_tries(
-        tracer, seg, connectors, traces, point, lambda a: [], consistency, second_cfg
-    )
+    out, kept = _run(tracer, answer, consistency, second_cfg)
     assert len(kept) == 1 and kept[0].trace == 0
     assert kept[0].before == Consistency(0, 0.2) and kept[0].after == Consistency(1, 0.0)
     assert out[0].end_connector == 1 and out[1] is traces[1]
@@ -120,38 +127,24 @@ def test_more_pairs_alone_or_fewer_pairs_do_not_keep_a_try(second_cfg):
     """A try that pairs up but explains no more of the picture (two cables swapped at a
     crossing can do that), or one that explains more but breaks a pair, is dropped."""
     for before, after in (((0, 0.1), (1, 0.1)), ((1, 0.3), (0, 0.0))):
-        seg, connectors, traces = _fork_answer()
+        answer = _fork_answer()
         tracer = _StubTracer(ends=[1, 1])
         values = iter([Consistency(*before), Consistency(*after), Consistency(*after)])
-        out, kept = second_tries(
-            tracer,
-            seg,
-            connectors,
-            traces,
-            [((200.0, 100.0), (0, 1))],
-            lambda a: [],
-            lambda a, values=values: next(values),
-            second_cfg,
-        )
-        assert kept == [] and out == traces and tracer.calls
+        out, kept = _run(tracer, answer, lambda a, values=values: next(values), second_cfg)
+        assert kept == [] and out == answer[2] and tracer.calls
 
 
 def test_a_trace_that_ended_at_a_connector_is_tried_only_when_asked_for(second_cfg):
-    seg, connectors, traces = _fork_answer(StopReason.CONNECTOR)
+    answer = _fork_answer(StopReason.CONNECTOR)
 
     def consistency(answer):
         return Consistency(_pairs(answer), 0.0 if answer[0].end_connector == 1 else 0.2)
 
-    point = [((200.0, 100.0), (0, 1))]
     tracer = _StubTracer(ends=[1])
     failed_only = dataclasses.replace(second_cfg, connector_ends_too=False)
-    out, kept = second_tries(
-        tracer, seg, connectors, traces, point, lambda a: [], consistency, failed_only
-    )
+    out, kept = _run(tracer, answer, consistency, failed_only)
     assert kept == [] and tracer.calls == []
-    out, kept = second_tries(
-        tracer, seg, connectors, traces, point, lambda a: [], consistency, second_cfg
-    )
+    out, kept = _run(tracer, answer, consistency, second_cfg)
     assert len(kept) == 1 and out[0].end_connector == 1
 
 
@@ -161,20 +154,11 @@ def test_second_tries_are_off_by_default(cfg, scenes):
 
 
 def test_no_second_tries_with_passes_zero(second_cfg):
-    seg, connectors, traces = _fork_answer()
+    answer = _fork_answer()
     tracer = _StubTracer(ends=[1])
     off = dataclasses.replace(second_cfg, passes=0)
-    out, kept = second_tries(
-        tracer,
-        seg,
-        connectors,
-        traces,
-        [((200.0, 100.0), (0, 1))],
-        lambda a: [],
-        lambda a: Consistency(_pairs(a), 0.0),
-        off,
-    )
-    assert kept == [] and out == traces and tracer.calls == []
+    out, kept = _run(tracer, answer, lambda a: Consistency(_pairs(a), 0.0), off)
+    assert kept == [] and out == answer[2] and tracer.calls == []
 
 
 @pytest.fixture(scope="module")
