@@ -180,7 +180,7 @@ second_tries:
   # Where two traces went apart, each is traced again along the other branch there, and the
   # try is kept when the answer explains more of the picture with it (less untraced cable) and
   # has no fewer agreeing pairs. Off by default: on the four foreign samples it gains 6.6
-  # points, on the project's own scenes it loses up to 9.5 a tier (the cable a try covers is
+  # points, on the project's own scenes it loses up to 4.5 a tier (the cable a try covers is
   # often another cable's, a right trace moved onto it); trying only the traces that did not
   # end at a connector changes almost nothing. Measured: README, "Second tries"
   # passes over the divergence points, until one keeps nothing (0: off) [0..10]

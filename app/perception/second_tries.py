@@ -17,7 +17,9 @@ consistent: at least ``untraced_gain`` of the picture's cable less untraced, and
 agreeing pairs (resolved pairs whose two traces each lie within the overlap distance of the
 other for at least ``pair_agreement`` of their points). More pairs alone are not enough: where
 two cables swap at a crossing, a try can end at the connector whose trace ends at its start
-while both run over the wrong cable in between.
+while both run over the wrong cable in between. Nor is a try kept that ends worse than the
+trace did: back at its own hub (cables run from hub to hub) where the trace had reached
+another hub's connector or merely got lost, or lost where the trace had reached a connector.
 
 The first kept try of a trace ends that trace's tries at the point; each pass looks again at
 the divergence points of the answer so far, until one keeps nothing (at most ``passes``; 0:
@@ -140,6 +142,15 @@ def other_branches(seg: CableMask, path: np.ndarray, k: int, cfg: SecondTryConfi
     return kept[: cfg.branches]
 
 
+def _ending(trace: Trace) -> int:
+    """How plausible a trace's end is: at a connector of another hub 2, back at its own hub 0
+    (cables run from hub to hub: it went wrong), anything else (lost, at a hub, a loop, the
+    picture's edge) 1."""
+    if trace.stop is StopReason.CONNECTOR:
+        return 2
+    return 0 if trace.stop is StopReason.OWN_HUB else 1
+
+
 def _better(after: Consistency, before: Consistency, cfg: SecondTryConfig) -> bool:
     return (
         after.resolved >= before.resolved
@@ -183,6 +194,8 @@ def second_tries(
                     continue  # the point has moved off this trace (divergence.py's snap)
                 for heading in other_branches(seg, path, k, cfg):
                     again = tracer.trace_on(by_id[out[t].start_connector], path[: k + 1], heading)
+                    if _ending(again) < _ending(out[t]):
+                        continue  # it ends worse than before (back at its own hub, say)
                     trial = [*out[:t], again, *out[t + 1 :]]
                     after = consistency_of(trial)
                     if _better(after, now, cfg):

@@ -148,6 +148,25 @@ def test_a_trace_that_ended_at_a_connector_is_tried_only_when_asked_for(second_c
     assert len(kept) == 1 and out[0].end_connector == 1
 
 
+def test_a_try_that_ends_worse_than_the_trace_did_is_dropped(second_cfg):
+    """Back at its own hub where the trace had reached another hub's connector: dropped,
+    however much more of the picture it would explain."""
+    answer = _fork_answer(StopReason.CONNECTOR)
+
+    class BackHome(_StubTracer):
+        def trace_on(self, connector, prefix, heading):
+            t = super().trace_on(connector, prefix, heading)
+            return Trace(t.start_connector, t.path, StopReason.OWN_HUB, 1)
+
+    def consistency(a):  # the try would cover all the cable left untraced
+        return Consistency(_pairs(a), 0.2 if a[0] is answer[2][0] else 0.0)
+
+    out, kept = _run(BackHome(ends=[1]), answer, consistency, second_cfg)
+    assert kept == [] and out == answer[2]
+    out, kept = _run(_StubTracer(ends=[1]), answer, consistency, second_cfg)
+    assert len(kept) == 1  # the same try, ending at a connector, is kept
+
+
 def test_second_tries_are_off_by_default(cfg, scenes):
     assert cfg.second_tries.passes == 0
     assert perceive(scenes[0].image, cfg).second_tries == ()
