@@ -104,8 +104,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     if result.second_tries:
         first, last = result.second_tries[0].before, result.second_tries[-1].after
         lines.append(
-            f"second tries: {len(result.second_tries)} kept (resolved pairs {first.resolved} -> "
-            f"{last.resolved}, untraced cable {100 * first.untraced_share:.1f}% -> "
+            f"second tries: {len(result.second_tries)} kept (agreeing pairs {first.agreeing} -> "
+            f"{last.agreeing}, untraced cable {100 * first.untraced_share:.1f}% -> "
             f"{100 * last.untraced_share:.1f}%)"
         )
     for cab in result.cables:

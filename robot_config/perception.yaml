@@ -179,10 +179,10 @@ redraws:
 second_tries:
   # Where two traces went apart, each is traced again along the other branch there, and the
   # try is kept when the answer explains more of the picture with it (less untraced cable) and
-  # has no fewer agreeing pairs. Off by default: on the four foreign samples it gains 6.6
-  # points, on the project's own scenes it loses up to 4.5 a tier (the cable a try covers is
-  # often another cable's, a right trace moved onto it); trying only the traces that did not
-  # end at a connector changes almost nothing. Measured: README, "Second tries"
+  # has no fewer agreeing pairs. Off by default: it takes about as long as the tracing itself
+  # (the issue allows the analysis half that), and it is not yet a gain everywhere (seed 0 +1
+  # point a tier, the foreign samples +0.8, the dark cables' tier 3 -4.7). Measured: README,
+  # "Second tries"
   # passes over the divergence points, until one keeps nothing (0: off) [0..10]
   passes: 0
   # other branches tried at a point, best covered first [1..4]

@@ -10,7 +10,8 @@ whether or not a trace reached it), and the top level ``cable_width_px``, ``pola
 ``redraws``: ``kept`` (which draw the result is, 0 the image itself) and every draw's
 ``untraced_shares``; ``second_tries`` (app/perception/second_tries.py): every kept second try,
 its ``trace`` (the index in connector order, which is its start connector's), the ``point``
-it was traced again from, its ``heading_rad``, and the answer's ``resolved`` pairs and
+it was traced again from, its ``heading_rad``, and the answer's ``agreeing_pairs`` (resolved
+pairs whose two traces agree) and
 ``untraced_share`` before and after it. Readers of the contract can ignore them.
 
 ``untraced`` is the cable in the picture that no trace covers (app/perception/untraced.py):
@@ -180,7 +181,7 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
                 "trace": t.trace,
                 "point": _xy(t.xy),
                 "heading_rad": _r(t.heading_rad, 4),
-                "resolved": [t.before.resolved, t.after.resolved],
+                "agreeing_pairs": [t.before.agreeing, t.after.agreeing],
                 "untraced_share": [_r(t.before.untraced_share, 4), _r(t.after.untraced_share, 4)],
             }
             for t in result.second_tries

@@ -138,8 +138,15 @@ def connectors_on_hubs(seg: CableMask, hubs: Sequence[Hub], cfg: HubConfig) -> l
     for i, (hub, xy, heading, score, preset_exit) in enumerate(found):
         exit_xy = None
         ex = assigned[i]
-        if ex is None and preset_exit is not None:
-            ex = (preset_exit, heading)
+        if (
+            ex is None
+            and preset_exit is not None
+            and all(
+                a is None or np.linalg.norm(a[0] - preset_exit) >= 1.5 * seg.width_work
+                for a in assigned
+            )
+        ):
+            ex = (preset_exit, heading)  # its cable's tip, unless a neighbour's plug exit
         if ex is not None:
             exit_work, heading = ex
             exit_xy = tuple(float(v) for v in seg.to_image(exit_work))

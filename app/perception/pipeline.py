@@ -213,9 +213,9 @@ def _perceive_once(
 
         def consistency_of(answer: Sequence[Trace]) -> Consistency:
             pairs = pair_traces(answer, agree_px)
-            resolved = agreeing_pairs(pairs, answer, agree_px, cfg.second_tries.pair_agreement)
+            agreeing = agreeing_pairs(pairs, answer, agree_px, cfg.second_tries.pair_agreement)
             share = find_untraced_cable(seg, answer, hubs, connectors, cfg.untraced).share
-            return Consistency(resolved, share)
+            return Consistency(agreeing, share)
 
         def points_of(answer: Sequence[Trace]):
             again = pair_traces(answer, agree_px)

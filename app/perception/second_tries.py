@@ -10,7 +10,8 @@ back to its own hub, looped, or left the picture; with ``connector_ends_too`` ev
 traced again from its own point nearest there, along each
 other branch that leaves that point (a direction with cable for ``probe_widths`` ahead,
 ``min_turn_deg`` or more from the branch the trace took, within ``max_turn_deg`` of the
-direction it came in), the tracer carrying on from there as always.
+direction it came in): the trace is run again and turned onto that branch there
+(:meth:`CableTracer.trace_on`), carrying on from there as always.
 
 A second try is kept when the answer explains more of the picture with it and is no less
 consistent: at least ``untraced_gain`` of the picture's cable less untraced, and no fewer
@@ -23,9 +24,9 @@ another hub's connector or merely got lost, or lost where the trace had reached 
 
 The first kept try of a trace ends that trace's tries at the point; each pass looks again at
 the divergence points of the answer so far, until one keeps nothing (at most ``passes``; 0:
-no second tries, the shipped default: measured in the README, "Second tries", it gains on
-the foreign samples and loses on the project's own scenes). It reads only the image's cable
-mask and the traces, like everything else in perception.
+no second tries, the shipped default: measured in the README, "Second tries", it takes about
+as long as the tracing and is not yet a gain on every kind of scene). It reads only the
+image's cable mask and the traces, like everything else in perception.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ class Consistency:
     """How consistent an answer is: its resolved pairs whose traces agree, and the share of
     the picture's cable that no trace covers."""
 
-    resolved: int
+    agreeing: int  # resolved pairs whose two traces agree (agreeing_pairs)
     untraced_share: float
 
 
@@ -99,13 +100,15 @@ def _turn(a: float, b: float) -> float:
 def other_branches(seg: CableMask, path: np.ndarray, k: int, cfg: SecondTryConfig) -> list[float]:
     """The directions (radians, image axes) in which cable leaves ``path[k]`` other than the
     one the trace took, best covered first (at most ``cfg.branches``). ``path``: a trace's
-    points (image pixels, about 3 px apart)."""
+    points (image pixels)."""
     w = seg.cable_width_px
-    back = max(1, int(round(2.0 * w / 3.0)))
-    ahead = max(1, int(round(cfg.probe_widths * w / 3.0)))
-    if k - back < 0 or k + ahead >= len(path):
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    # the way it came in over the last 2 widths, and the branch it took over the next probe
+    if arc[k] < 2.0 * w or arc[-1] - arc[k] < cfg.probe_widths * w:
         return []
-    came_in, taken = _heading(path, k - back, k), _heading(path, k, k + ahead)
+    back = int(np.searchsorted(arc, arc[k] - 2.0 * w, side="right")) - 1
+    ahead = int(np.searchsorted(arc, arc[k] + cfg.probe_widths * w))
+    came_in, taken = _heading(path, back, k), _heading(path, k, min(ahead, len(path) - 1))
     x0, y0 = seg.to_work(path[k])
     radii = np.linspace(0.5, cfg.probe_widths, 12) * seg.width_work
     turns = np.radians(np.arange(-cfg.max_turn_deg, cfg.max_turn_deg + 1e-9, 5.0))
@@ -153,7 +156,7 @@ def _ending(trace: Trace) -> int:
 
 def _better(after: Consistency, before: Consistency, cfg: SecondTryConfig) -> bool:
     return (
-        after.resolved >= before.resolved
+        after.agreeing >= before.agreeing
         and after.untraced_share <= before.untraced_share - cfg.untraced_gain
     )
 
@@ -193,7 +196,8 @@ def second_tries(
                 if d[k] > 1.5 * w:
                     continue  # the point has moved off this trace (divergence.py's snap)
                 for heading in other_branches(seg, path, k, cfg):
-                    again = tracer.trace_on(by_id[out[t].start_connector], path[: k + 1], heading)
+                    at = (float(path[k][0]), float(path[k][1]))
+                    again = tracer.trace_on(by_id[out[t].start_connector], at, heading)
                     if _ending(again) < _ending(out[t]):
                         continue  # it ends worse than before (back at its own hub, say)
                     trial = [*out[:t], again, *out[t + 1 :]]
@@ -206,5 +210,5 @@ def second_tries(
         if len(kept) == kept_before:
             break
     if kept:
-        logger.info("second tries: %d kept, %d resolved pairs now", len(kept), now.resolved)
+        logger.info("second tries: %d kept, %d agreeing pairs now", len(kept), now.agreeing)
     return out, kept

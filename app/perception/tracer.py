@@ -360,7 +360,18 @@ class CableTracer:
     # -- the trace ------------------------------------------------------------------------
     def trace(self, connector: Connector) -> Trace:
         """Trace the cable that starts at ``connector``."""
+        return self.trace_on(connector, None, 0.0)
+
+    def trace_on(
+        self, connector: Connector, at_xy: tuple[float, float] | None, heading: float
+    ) -> Trace:
+        """The trace from ``connector``, turned onto ``heading`` (radians, image axes) where it
+        first comes within a step of ``at_xy`` (image pixels; a point it passes), and going
+        on from there as always; with ``at_xy`` None, :meth:`trace` itself. Up to there it is
+        the trace step for step (the tracer is deterministic), so it goes on with all its
+        state: curvature, the guide's answers, the places it has been."""
         self._guide_before = None
+        turn_at = None if at_xy is None else self._seg.to_work(np.asarray(at_xy, np.float64))
         start_xy = tuple(float(v) for v in self._seg.to_work(np.array(connector.xy)))
         points = [start_xy]
         if connector.exit_xy is not None:
@@ -374,23 +385,12 @@ class CableTracer:
                     return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
                 x, y = snapped
                 points.append((x, y))
-        heading = connector.heading_rad
-        if heading is None:
-            heading = self._initial_heading(x, y)
-            if heading is None:
+        start_heading = connector.heading_rad
+        if start_heading is None:
+            start_heading = self._initial_heading(x, y)
+            if start_heading is None:
                 return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
-        return self._follow(connector, points, x, y, heading, 0.0)
-
-    def trace_on(self, connector: Connector, prefix: np.ndarray, heading: float) -> Trace:
-        """The trace from ``connector`` that ran along ``prefix`` (image pixels, from the
-        connector; at least two points) and goes on from its last point along ``heading``
-        (radians, image axes), as :meth:`trace` would go on from there."""
-        self._guide_before = None
-        work = self._seg.to_work(np.asarray(prefix, np.float64))
-        points = [(float(px), float(py)) for px, py in work]
-        travelled = float(np.linalg.norm(np.diff(work, axis=0), axis=1).sum())
-        x, y = points[-1]
-        return self._follow(connector, points, x, y, heading, travelled)
+        return self._follow(connector, points, x, y, start_heading, turn_at, heading)
 
     def _follow(
         self,
@@ -399,12 +399,15 @@ class CableTracer:
         x: float,
         y: float,
         heading: float,
-        travelled: float,
+        turn_at: np.ndarray | None,
+        turn_heading: float,
     ) -> Trace:
         """Go on from (x, y) along ``heading`` (working coordinates), the trace so far being
-        ``points``, ``travelled`` long, until the trace stops."""
+        ``points``, until the trace stops; where it first comes within a step of ``turn_at``
+        (working coordinates, or None), its next step goes along ``turn_heading``."""
         cfg = self._cfg
         w = self._width
+        travelled = 0.0
         curvature = 0.0
         visits: dict[tuple[int, int, int], int] = {}
         last_key: tuple[int, int, int] | None = None
@@ -417,7 +420,14 @@ class CableTracer:
         own = np.zeros((len(self._flat) // self._stride, self._stride), np.int32)
         own_flat = own.reshape(-1)
         marked = 0
+        # Turned onto the other branch, the trace goes straight along it for as far back as
+        # the through-line test looks (it would take that branch for a crossing cable and turn
+        # back onto the one it came along).
+        turned_until = -1.0
         for _ in range(self._max_steps):
+            if turn_at is not None and math.hypot(x - turn_at[0], y - turn_at[1]) <= self._step:
+                heading, curvature, turn_at = turn_heading, 0.0, None
+                turned_until = travelled + float(self._back_r[-1])
             predicted = heading + 0.5 * curvature * self._step
             bend = cfg.bend_weight * (4.0 if in_junction_prev else 1.0)
             for n in range(marked, len(points)):
@@ -428,11 +438,14 @@ class CableTracer:
             # The guide reads the last HISTORY_WIDTHS of the trace: it is asked only once the
             # trace is that long (at a hub, cables leave their plugs side by side).
             guide_ready = self._guide is not None and travelled >= HISTORY_WIDTHS * w
-            if guide_ready and (in_junction_prev or self._crowded_ahead(x, y, heading)):
-                prior = self._guide_prior(x, y, heading, points)
-            choice = self._best_heading(
-                x, y, heading, curvature, bend, own=own_flat, own_since=since, prior=prior
-            )
+            if travelled < turned_until:
+                choice = _StepChoice(heading, 1.0)
+            else:
+                if guide_ready and (in_junction_prev or self._crowded_ahead(x, y, heading)):
+                    prior = self._guide_prior(x, y, heading, points)
+                choice = self._best_heading(
+                    x, y, heading, curvature, bend, own=own_flat, own_since=since, prior=prior
+                )
             if choice.coverage < cfg.min_coverage:
                 # A bend sharper than one step allows (a tight loop, a cable leaving its plug).
                 sharp = self._best_heading(

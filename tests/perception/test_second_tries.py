@@ -12,11 +12,15 @@ import numpy as np
 import pytest
 
 from app.output.traces_json import traces_document
+from app.perception.connectors import arrival_labels, hub_label_image
+from app.perception.junction_model import load_junction_model
 from app.perception.pipeline import perceive
 from app.perception.second_tries import Consistency, other_branches, second_tries
 from app.perception.segmentation import CableMask
+from app.perception.tracer import CableTracer
 from app.perception.types import Connector, Polarity, StopReason, Trace
-from app.scenes.synthetic import render_scene, tier_spec
+from app.scenes.synthetic import render_paths, render_scene, tier_spec
+from tests.perception.conftest import hubs_for, spec, straight
 
 W = 6.0  # cable width, px
 
@@ -72,14 +76,13 @@ class _StubTracer:
         self.ends = list(ends)
         self.calls: list[float] = []
 
-    def trace_on(self, connector, prefix, heading):
+    def trace_on(self, connector, at_xy, heading):
         self.calls.append(heading)
         end = self.ends[len(self.calls) - 1]
-        tail = (
-            prefix[-1]
-            + np.array([math.cos(heading), math.sin(heading)]) * np.arange(1, 40)[:, None] * 3.0
-        )
-        return Trace(connector.id, np.concatenate([prefix, tail]), StopReason.CONNECTOR, end)
+        ahead = np.array([math.cos(heading), math.sin(heading)])
+        tail = np.asarray(at_xy) + ahead * np.arange(1, 40)[:, None] * 3.0
+        path = np.concatenate([_straight_path(20.0, at_xy[0]), tail])
+        return Trace(connector.id, path, StopReason.CONNECTOR, end)
 
 
 def _fork_answer(stop: StopReason = StopReason.LOST):
@@ -154,8 +157,8 @@ def test_a_try_that_ends_worse_than_the_trace_did_is_dropped(second_cfg):
     answer = _fork_answer(StopReason.CONNECTOR)
 
     class BackHome(_StubTracer):
-        def trace_on(self, connector, prefix, heading):
-            t = super().trace_on(connector, prefix, heading)
+        def trace_on(self, connector, at_xy, heading):
+            t = super().trace_on(connector, at_xy, heading)
             return Trace(t.start_connector, t.path, StopReason.OWN_HUB, 1)
 
     def consistency(a):  # the try would cover all the cable left untraced
@@ -180,6 +183,42 @@ def test_no_second_tries_with_passes_zero(second_cfg):
     assert kept == [] and out == answer[2] and tracer.calls == []
 
 
+def test_the_tracer_turned_onto_the_other_branch_follows_it_to_its_connector(cfg):
+    """The real tracer at a 1080p scale (cables 12 px wide, traced at about half scale): a
+    trace that went straight through a crossing, turned there onto the other cable, goes on
+    along that cable to its connector; not turned, it is the trace itself."""
+    w, h, u = 1920, 1080, 12.0
+    hubs = hubs_for(w, h, u)
+    x0, x1 = hubs[0][2], hubs[1][0]
+    paths = [straight(x0, x1, h / 2, 12.0, -4 * u), straight(x0, x1, h / 2, -12.0, 4 * u)]
+    scene = render_paths(paths, spec(w, h, u), seed=2, hubs=hubs)
+    result = perceive(scene.image, cfg)
+    seg = result.segmentation
+    tracer = CableTracer(
+        seg,
+        result.connectors,
+        hub_label_image(seg, list(result.hubs)),
+        arrival_labels(seg, result.connectors, cfg.tracer.arrive_radius_widths),
+        cfg.tracer,
+        load_junction_model(cfg.tracer),
+    )
+    assert seg.scale < 0.8
+    for trace, connector in zip(result.traces, result.connectors, strict=True):
+        again = tracer.trace_on(connector, None, 0.0)
+        assert again.end_connector == trace.end_connector
+        assert np.array_equal(again.path, trace.path)
+    # the trace from the left end of the first cable; the other cable at the crossing
+    first = min(result.connectors, key=lambda c: (c.xy[0], abs(c.xy[1] - paths[0][0][1])))
+    trace = result.traces[first.id]
+    crossing = np.array([(x0 + x1) / 2, h / 2])
+    k = int(np.argmin(np.linalg.norm(trace.path - crossing, axis=1)))
+    other = math.radians(-12.0) if trace.path[k + 20][1] > trace.path[k][1] else math.radians(12.0)
+    turned = tracer.trace_on(first, tuple(trace.path[k]), other)
+    assert turned.end_connector is not None and turned.end_connector != trace.end_connector
+    far = turned.path[-1]
+    assert far[0] > w / 2 and np.linalg.norm(far - trace.path[-1]) > 4 * u
+
+
 @pytest.fixture(scope="module")
 def scenes():
     return [
@@ -199,7 +238,7 @@ def test_on_generated_scenes_every_kept_try_explains_more_and_keeps_the_pairs(
         plain, tried = perceive(scene.image, off), perceive(scene.image, cfg)
         assert plain.second_tries == ()
         for t in tried.second_tries:
-            assert t.after.resolved >= t.before.resolved
+            assert t.after.agreeing >= t.before.agreeing
             assert t.after.untraced_share <= t.before.untraced_share - gain
         if tried.second_tries:
             first, last = tried.second_tries[0].before, tried.second_tries[-1].after
