@@ -142,6 +142,17 @@ class TracerConfig:
     same_hub_pairs: bool = field(
         metadata={"doc": "may a cable link two connectors of one hub (false: hub to hub only)"}
     )
+    own_hub_retries: int = bounded(
+        0,
+        5,
+        "times a trace that ended at another plug of its own hub is traced again with that "
+        "plug closed (0: never; unused with same_hub_pairs)",
+    )
+    own_hub_retry_widths: float = bounded(
+        0.0,
+        1000.0,
+        "only a trace back at its own hub within this many widths of trace is traced again",
+    )
     max_length_factor: float = bounded(
         1.0, 10.0, "a trace is at most this many times the total cable length in the mask"
     )

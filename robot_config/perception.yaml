@@ -90,6 +90,12 @@ tracer:
   min_cable_widths: 10.0
   # may a cable link two connectors of one hub (false: hub to hub only, as in the cell)
   same_hub_pairs: false
+  # times a trace that ended at another plug of its own hub is traced again with that plug
+  # closed, kept only if it then reaches another hub's connector [0..5]
+  own_hub_retries: 2
+  # only a trace back at its own hub within this many widths of trace is traced again: a
+  # longer one followed another cable back to its plug [0..1000]
+  own_hub_retry_widths: 40.0
   # a trace is at most this many times the total cable length in the mask [1..10]
   max_length_factor: 1.5
   # times a trace may pass one place at one heading [1..20]

@@ -114,7 +114,10 @@ class CableTracer:
         self._pad = int(math.ceil((cfg.max_gap_widths + 3.0 + cfg.lookahead_widths) * w)) + 4
         padded = np.pad(self._mask > 0, self._pad)
         self._stride = padded.shape[1]
-        self._flat = padded.ravel()
+        # The image's mask, and the one this trace reads: the same, less the plugs closed to it
+        # (see :meth:`trace`).
+        self._flat_image = padded.ravel()
+        self._flat = self._flat_image
         self._guide = guide if cfg.junction_guide_weight > 0.0 else None
         self._cropper = (
             JunctionCropper(seg.gray_work, seg.mask, seg.polarity, seg.contrast, w)
@@ -359,7 +362,16 @@ class CableTracer:
 
     # -- the trace ------------------------------------------------------------------------
     def trace(self, connector: Connector) -> Trace:
-        """Trace the cable that starts at ``connector``."""
+        """Trace the cable that starts at ``connector``.
+
+        Cables run from hub to hub: a trace that ends at another plug of its own hub took a
+        wrong turn. Where it did so soon after its start (within ``own_hub_retry_widths`` of
+        trace), its cable most likely curled past the mouth of the plug beside its own and
+        the trace turned into that plug. Such a trace is traced again with that plug closed
+        (neither cable to follow nor a place to arrive), up to ``own_hub_retries`` times,
+        each closing one more; a retrace is kept only when it reaches a connector on another
+        hub. (A long trace back at its own hub has followed another cable back to that
+        cable's plug: closing the plug only loses it there.)"""
         return self.trace_on(connector, None, 0.0)
 
     def trace_on(
@@ -369,7 +381,65 @@ class CableTracer:
         first comes within a step of ``at_xy`` (image pixels; a point it passes), and going
         on from there as always; with ``at_xy`` None, :meth:`trace` itself. Up to there it is
         the trace step for step (the tracer is deterministic), so it goes on with all its
-        state: curvature, the guide's answers, the places it has been."""
+        state: curvature, the guide's answers, the places it has been. A trace back at its
+        own hub is traced again as :meth:`trace` says."""
+        first = self._trace_once(connector, at_xy, heading, ())
+        if self._cfg.same_hub_pairs:
+            return first
+        closed: list[int] = []
+        result = first
+        while (
+            result.stop is StopReason.OWN_HUB
+            and result.end_connector is not None
+            and result.end_connector not in closed
+            and len(closed) < self._cfg.own_hub_retries
+            and _length(result.path) <= self._cfg.own_hub_retry_widths * self._seg.cable_width_px
+        ):
+            closed.append(result.end_connector)
+            result = self._trace_once(connector, at_xy, heading, tuple(closed))
+            if result.stop is StopReason.CONNECTOR:
+                return result
+        return first
+
+    def _trace_once(
+        self,
+        connector: Connector,
+        at_xy: tuple[float, float] | None,
+        heading: float,
+        closed: tuple[int, ...],
+    ) -> Trace:
+        """:meth:`trace_on` once, with the plugs of the connectors ``closed`` taken out of
+        the mask this trace reads and out of the places it can arrive."""
+        self._flat = self._closed_mask(closed) if closed else self._flat_image
+        try:
+            return self._start(connector, at_xy, heading, frozenset(closed))
+        finally:
+            self._flat = self._flat_image
+
+    def _closed_mask(self, closed: Sequence[int]) -> np.ndarray:
+        """The padded flat mask with each closed connector's plug cleared: the stretch from
+        the connector to its exit (a disc of a width round the connector where it has no
+        plug), a cable width wide."""
+        grid = self._flat_image.reshape(-1, self._stride).copy().view(np.uint8)
+        p = self._pad
+        w = max(1, int(round(self._width)))
+        for j in closed:
+            c = self._connectors[j]
+            a = np.round(self._seg.to_work(np.array(c.xy))).astype(int) + p
+            if c.exit_xy is None:
+                cv2.circle(grid, (int(a[0]), int(a[1])), w, 0, -1)
+            else:
+                b = np.round(self._seg.to_work(np.array(c.exit_xy))).astype(int) + p
+                cv2.line(grid, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), 0, w)
+        return grid.view(bool).reshape(-1)
+
+    def _start(
+        self,
+        connector: Connector,
+        at_xy: tuple[float, float] | None,
+        heading: float,
+        closed: frozenset[int],
+    ) -> Trace:
         self._guide_before = None
         turn_at = None if at_xy is None else self._seg.to_work(np.asarray(at_xy, np.float64))
         start_xy = tuple(float(v) for v in self._seg.to_work(np.array(connector.xy)))
@@ -390,7 +460,7 @@ class CableTracer:
             start_heading = self._initial_heading(x, y)
             if start_heading is None:
                 return self._result(connector, points, StopReason.NOT_ON_CABLE, None)
-        return self._follow(connector, points, x, y, start_heading, turn_at, heading)
+        return self._follow(connector, points, x, y, start_heading, turn_at, heading, closed)
 
     def _follow(
         self,
@@ -401,10 +471,12 @@ class CableTracer:
         heading: float,
         turn_at: np.ndarray | None,
         turn_heading: float,
+        closed: frozenset[int],
     ) -> Trace:
         """Go on from (x, y) along ``heading`` (working coordinates), the trace so far being
         ``points``, until the trace stops; where it first comes within a step of ``turn_at``
-        (working coordinates, or None), its next step goes along ``turn_heading``."""
+        (working coordinates, or None), its next step goes along ``turn_heading``. The trace
+        does not arrive at the connectors ``closed``."""
         cfg = self._cfg
         w = self._width
         travelled = 0.0
@@ -523,7 +595,7 @@ class CableTracer:
             # Arrived at another connector?
             if travelled > min_travel:
                 j = self._label_at(self._arrival, x, y)
-                if j >= 0 and j != connector.id:
+                if j >= 0 and j != connector.id and j not in closed:
                     if self._same_hub(connector, j) and not cfg.same_hub_pairs:
                         # Cables run from hub to hub: back at its own hub, the trace went wrong.
                         return self._result(connector, points, StopReason.OWN_HUB, j)
@@ -570,6 +642,11 @@ class CableTracer:
             stop=stop,
             end_connector=end,
         )
+
+
+def _length(path: np.ndarray) -> float:
+    """Length of a polyline."""
+    return float(np.hypot(*np.diff(np.asarray(path, np.float64), axis=0).T).sum())
 
 
 def densify(path: np.ndarray, max_spacing_px: float) -> np.ndarray:

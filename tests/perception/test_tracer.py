@@ -259,3 +259,61 @@ def test_a_start_a_plugs_length_short_of_the_cable_still_reaches_it(cfg):
     assert np.asarray(trace.path)[:, 0].max() > 700.0  # it followed the cable across
     far = (path[0, 0] - 8.0 * width, path[0, 1])  # too far from any cable: an honest refusal
     assert perceive(scene.image, cfg, starts=[far]).traces[0].stop is StopReason.NOT_ON_CABLE
+
+
+def test_a_cable_curling_past_the_next_plug_is_traced_on_past_it(cfg):
+    """A wild tier-1 scene (seed 101006, the generator's "curl at the plug") where the cable
+    from connector 2 curls round past the mouth of plug 3 beside it: the tracer's curvature
+    carries it round into plug 3, back at its own hub. Traced again with plug 3 closed, it
+    goes on along its cable to the other hub; with the retries off it stays wrong."""
+    from app.scenes.synthetic import render_scene, tier_spec
+
+    scene = render_scene(tier_spec(1, 1920, 1080, curve_style="wild"), 101006)
+    gt = SceneGroundTruth.from_dict(scene.ground_truth)
+    off = dataclasses.replace(cfg, tracer=dataclasses.replace(cfg.tracer, own_hub_retries=0))
+    before = perceive(scene.image, off)
+    after = perceive(scene.image, cfg)
+    assert [c.id for c in after.connectors] == [c.id for c in before.connectors]
+
+    def from_2(result):
+        return next(t for t in result.traces if t.start_connector == 2)
+
+    assert from_2(before).stop is StopReason.OWN_HUB and from_2(before).end_connector == 3
+    again = from_2(after)
+    assert again.stop is StopReason.CONNECTOR
+    assert after.connectors[again.end_connector].hub != after.connectors[2].hub
+    # It ends at the far end of its own cable: the true cable that starts nearest it ends
+    # nearest the connector it reached.
+    start, end = np.asarray(again.path[0]), np.asarray(after.connectors[again.end_connector].xy)
+    ends = [np.asarray(c.path)[[0, -1]] for c in gt.cables]
+    own = min(ends, key=lambda e: np.linalg.norm(e - start, axis=1).min())
+    far = own[int(np.argmax(np.linalg.norm(own - start, axis=1)))]
+    assert np.linalg.norm(far - end) < 3.0 * gt.cable_width_px
+    score_before = score_scene(gt, [c.path for c in before.cables]).percent_correct
+    score_after = score_scene(gt, [c.path for c in after.cables]).percent_correct
+    assert score_after > score_before + 10.0
+
+
+def test_a_long_trace_back_at_its_own_hub_is_not_traced_again(cfg):
+    """The retry is for turns near the start: a trace that swings out over the table and comes
+    back to its own hub is left as it was (and stays unpaired)."""
+    hubs = hubs_for(W, H, CW)
+    edge = hubs[0][2]
+    t = np.linspace(0.0, 1.0, 700)
+    x = edge + 520.0 * np.sin(np.pi * t)
+    y = H / 2 - 25.0 + 50.0 * t + 120.0 * np.sin(2 * np.pi * t)
+    scene = render_paths([np.stack([x, y], 1)], spec(W, H, CW), seed=0, hubs=hubs)
+    calls = []
+    original = CableTracer._trace_once
+
+    def counted(self, *args):
+        calls.append(args[-1])
+        return original(self, *args)
+
+    CableTracer._trace_once = counted
+    try:
+        result = perceive(scene.image, cfg)
+    finally:
+        CableTracer._trace_once = original
+    assert all(t.stop is StopReason.OWN_HUB for t in result.traces)
+    assert calls == [(), ()]  # one pass per connector, none with a plug closed
