@@ -26,6 +26,7 @@ from app.learning import train_junction
 from app.learning.train_segmenter import add_training_arguments, train_from_args
 from app.real_cell_cli import add_real_cell_commands
 from app.scenes.backdrops import BACKDROPS
+from app.scenes.tint import parse_colours, tint, tint_spec
 
 logger = logging.getLogger("trace")
 
@@ -209,8 +210,13 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
     )
     if args.polarity:
         spec = dataclasses.replace(spec, polarity=args.polarity)
-    scene = render_scene(spec, seed=args.seed)
-    return scene.image, scene.ground_truth
+    if not args.colours:
+        scene = render_scene(spec, seed=args.seed)
+        return scene.image, scene.ground_truth
+    if args.polarity:
+        raise TraceError("--colours set the polarity themselves: give one or the other")
+    scene = render_scene(tint_spec(spec), seed=args.seed)
+    return tint(scene.image, scene.ground_truth, *args.colours), scene.ground_truth
 
 
 def _sim_scene(args: argparse.Namespace) -> tuple:
@@ -218,8 +224,8 @@ def _sim_scene(args: argparse.Namespace) -> tuple:
 
     if _synthetic_look_given(args):
         raise TraceError(
-            "--polarity, --style, --backdrop, --rim and --shading are options of the synthetic "
-            "renderer"
+            "--polarity, --style, --backdrop, --rim, --shading and --colours are options of the "
+            "synthetic renderer"
         )
     return render_sim_scene(args.tier, args.seed, args.clutter, (args.width, args.height))
 
@@ -250,6 +256,7 @@ def cmd_bench_perception(args: argparse.Namespace) -> int:
         grey=args.grey,
         noise_check_sigma=args.noise_check,
         noise_copies=args.noise_copies,
+        colours=args.colours,
     )
     sys.stdout.write(table + "\n")
     return 0
@@ -377,6 +384,20 @@ def _add_synthetic_look(p: argparse.ArgumentParser) -> None:
         help="synthetic only: strength of the tube shading (the brighter centre), 0-1 "
         "(default 1; 0: flat cables)",
     )
+    p.add_argument(
+        "--colours",
+        type=_colours,
+        metavar="R,G,B/R,G,B",
+        help="synthetic only: the cables in the first colour on a table of the second, 0-255 "
+        "(for example 200,45,40/70,130,80: red cables on a green mat; not with --polarity)",
+    )
+
+
+def _colours(text: str):
+    try:
+        return parse_colours(text)
+    except TraceError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _synthetic_look_given(args: argparse.Namespace) -> bool:
@@ -387,6 +408,7 @@ def _synthetic_look_given(args: argparse.Namespace) -> bool:
         or args.backdrop != "plain"
         or args.rim != 1.0
         or args.shading != 1.0
+        or args.colours
     )
 
 

@@ -45,6 +45,18 @@ class SegmentationConfig:
     auto_max_foreign_share: float = bounded(
         0.0, 1.0, "auto: the classical mask unless more than this share of it lies off the learned"
     )
+    min_colour_share: float = bounded(
+        0.0,
+        1.0,
+        "where more than this share of the cables' difference from the table is colour, both "
+        "segmenters see a grey image (the brightness, or with min_brightness_share, colour too)",
+    )
+    min_brightness_share: float = bounded(
+        0.0,
+        1.0,
+        "coloured cables whose difference from the table is less than this share brightness: "
+        "the grey image adds their colour difference (0: never; also turns the grey image off)",
+    )
 
     probe_long_side_px: int = bounded(
         256, 4096, "long side of the downscaled copy on which the cable width is first probed"

@@ -16,6 +16,13 @@ segmentation:
   learned_threads: 1
   # auto: the classical mask unless more than this share of it lies off the learned [0..1]
   auto_max_foreign_share: 0.02
+  # coloured cables: where more than this share of the cables' difference from the table is
+  # colour, both segmenters see a grey image (the learned one was trained on grey cables and
+  # takes coloured ones for clutter) [0..1]
+  min_colour_share: 0.5
+  # and where less than this share of it is brightness (red on a green mat, say), the grey
+  # image adds their colour difference from the table (0: never, and no grey image) [0..1]
+  min_brightness_share: 0.6
   # long side of the downscaled copy on which the cable width is first probed [256..4096]
   probe_long_side_px: 960
   # images are processed at a scale where cables are about this wide [3..20]

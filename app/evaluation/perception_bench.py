@@ -49,6 +49,7 @@ from app.perception.redraws import noisy_copy
 from app.perception.untraced import untraced_warning
 from app.progress import show_progress
 from app.scenes.synthetic import cable_mask
+from app.scenes.tint import Colour, tint, tint_spec
 
 logger = logging.getLogger(__name__)
 
@@ -188,6 +189,7 @@ def _synthetic_scene(
     polarity: str,
     rim_strength: float = 1.0,
     shading: float = 1.0,
+    colours: tuple[Colour, Colour] | None = None,
 ):
     from app.scenes.synthetic import render_scene, tier_spec
 
@@ -201,8 +203,11 @@ def _synthetic_scene(
         rim_strength=rim_strength,
         shading=shading,
     )
-    scene = render_scene(spec, seed)
-    return scene.image, scene.ground_truth
+    if colours is None:
+        scene = render_scene(spec, seed)
+        return scene.image, scene.ground_truth
+    scene = render_scene(tint_spec(spec), seed)
+    return tint(scene.image, scene.ground_truth, *colours), scene.ground_truth
 
 
 def _by_angle(caught: list[int], departures: list[int]) -> str:
@@ -281,6 +286,7 @@ def run_perception_bench(
     grey: bool = False,
     noise_check_sigma: float | None = None,
     noise_copies: int = 1,
+    colours: tuple[Colour, Colour] | None = None,
 ) -> str:
     """Run the benchmark; return the printed table (and write JSON to ``out_dir``).
 
@@ -315,6 +321,8 @@ def run_perception_bench(
         raise TraceError(
             "backdrop, polarity, rim strength and shading are options of the synthetic renderer"
         )
+    if colours is not None and (renderer != "synthetic" or polarity != "light_on_dark"):
+        raise TraceError("colours are for the synthetic renderer, and set the polarity themselves")
     if renderer == "sim":
         from app.sim.sim_scene import render_sim_scene  # pybullet only when it is asked for
 
@@ -349,6 +357,8 @@ def run_perception_bench(
             label = f"tier {tier} (simulated cell, clutter {clutter}"
         else:
             cables = "dark cables" if polarity == "dark_on_light" else "light cables"
+            if colours is not None:
+                cables = "cables {} on {}".format(*(",".join(str(v) for v in c) for c in colours))
             label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
             if rim_strength != 1 or shading != 1:
                 label += f", rim {rim_strength:g}, shading {shading:g}"
@@ -377,6 +387,7 @@ def run_perception_bench(
                     polarity,
                     rim_strength,
                     shading,
+                    colours,
                 )
             gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
             truth_mask = cable_mask(truth) if clutter != "foreground" else None

@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 
 from app.config import SegmentationConfig
+from app.perception.cable_contrast import contrast_image
 from app.perception.learned_segmentation import segment_cables_learned
 from app.perception.segmentation import CableMask, segment_cables
 
@@ -32,7 +33,10 @@ logger = logging.getLogger(__name__)
 
 
 def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
-    """Segment the cables of an RGB uint8 image with the configured segmenter."""
+    """Segment the cables of an RGB uint8 image with the configured segmenter, on the image's
+    brightness or, for cables that differ from the table by their colour, on that colour
+    difference (:mod:`app.perception.cable_contrast`)."""
+    rgb = contrast_image(rgb, cfg.min_brightness_share, cfg.min_colour_share).rgb
     if cfg.segmenter == "classical":
         return segment_cables(rgb, cfg)
     learned = segment_cables_learned(rgb, cfg)

@@ -45,6 +45,8 @@ from app.perception.types import Connector, StopReason, Trace
 
 _TWO_PI = 2.0 * math.pi
 _HEADING_BINS = 8
+#: The junction guide's answers remembered per image, at most (a few per step of every trace).
+_GUIDE_MEMORY = 200_000
 
 
 def _wrap(a: float) -> float:
@@ -126,6 +128,7 @@ class CableTracer:
         )
         self._history_points = int(math.ceil(HISTORY_WIDTHS * w / self._step)) + 2
         self.guided_steps = 0
+        self._guide_answers: dict[tuple, np.ndarray] = {}
         self._guide_before: _GuideAnswer | None = None
         cable_length = float(self._mask.sum()) / w
         self._max_steps = int(cfg.max_length_factor * cable_length / self._step) + 50
@@ -210,8 +213,16 @@ class CableTracer:
     def _guide_prior(self, x: float, y: float, heading: float, points: list) -> np.ndarray:
         """The junction guide's weighted log-probability of each candidate turn."""
         history = np.array(points[-self._history_points :], np.float64)
-        crop = self._cropper.crop((x, y), heading, history)
-        p = self._guide.probabilities(crop)
+        # The guide's answer depends only on the point, the heading and the history: a trace
+        # run again over the same steps (a second try, a retrace with a plug closed) asks
+        # the same questions, answered from memory.
+        key = (x, y, heading, history.tobytes())
+        p = self._guide_answers.get(key)
+        if p is None:
+            p = self._guide.probabilities(self._cropper.crop((x, y), heading, history))
+            if len(self._guide_answers) >= _GUIDE_MEMORY:
+                self._guide_answers.clear()
+            self._guide_answers[key] = p
         step = len(points)
         mixed = self._with_answer_before(p, heading, step)
         self._guide_before = _GuideAnswer(heading, p, step)

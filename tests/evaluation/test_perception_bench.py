@@ -111,3 +111,21 @@ def test_the_noise_check_traces_a_noisy_copy_of_every_scene(tmp_path):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_check_sigma=2.0, noise_copies=0)
     with pytest.raises(TraceError, match="sigma"):
         run_perception_bench(tiers=[1], per_tier=1, seed=0, noise_copies=2)
+
+
+def test_bench_in_colour_names_the_colours_and_refuses_them_with_a_polarity():
+    table = run_perception_bench(
+        tiers=[1], per_tier=1, seed=2, width=640, height=360, colours=((200, 45, 40), (70, 130, 80))
+    )
+    (row,) = [line for line in table.splitlines() if line.startswith("| tier")]
+    assert "cables 200,45,40 on 70,130,80" in row
+    percent = float(row.split("|")[3].split()[0])
+    assert percent > 20.0  # red cables on a green mat are found and traced (0 before)
+    with pytest.raises(TraceError, match="colours are for the synthetic renderer"):
+        run_perception_bench(
+            tiers=[1],
+            per_tier=1,
+            seed=0,
+            polarity="dark_on_light",
+            colours=((200, 45, 40), (70, 130, 80)),
+        )
