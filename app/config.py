@@ -45,17 +45,23 @@ class SegmentationConfig:
     auto_max_foreign_share: float = bounded(
         0.0, 1.0, "auto: the classical mask unless more than this share of it lies off the learned"
     )
+    grey_for_colour: bool = field(
+        metadata={
+            "doc": "give both segmenters a grey picture where the cables or the table are "
+            "coloured (false: always the picture as it is)"
+        }
+    )
     min_colour_share: float = bounded(
-        0.0,
-        1.0,
-        "where more than this share of the cables' difference from the table is colour, both "
-        "segmenters see a grey image (the brightness, or with min_brightness_share, colour too)",
+        0.0, 1.0, "coloured cables: more than this share of their difference from the table"
+    )
+    min_table_colour_share: float = bounded(
+        0.0, 1.0, "a coloured table: more than this share of its typical colour is not grey"
     )
     min_brightness_share: float = bounded(
         0.0,
         1.0,
         "coloured cables whose difference from the table is less than this share brightness: "
-        "the grey image adds their colour difference (0: never; also turns the grey image off)",
+        "the grey picture adds their colour difference",
     )
 
     probe_long_side_px: int = bounded(

@@ -16,12 +16,17 @@ segmentation:
   learned_threads: 1
   # auto: the classical mask unless more than this share of it lies off the learned [0..1]
   auto_max_foreign_share: 0.02
-  # coloured cables: where more than this share of the cables' difference from the table is
-  # colour, both segmenters see a grey image (the learned one was trained on grey cables and
-  # takes coloured ones for clutter) [0..1]
+  # give both segmenters a grey picture where the cables or the table are coloured (the
+  # learned one was trained on grey cables on grey tables, and takes coloured things for
+  # clutter); false: always the picture as it is
+  grey_for_colour: true
+  # coloured cables: more than this share of their difference from the table is colour [0..1]
   min_colour_share: 0.5
-  # and where less than this share of it is brightness (red on a green mat, say), the grey
-  # image adds their colour difference from the table (0: never, and no grey image) [0..1]
+  # a coloured table (wood, a green cutting mat): more than this share of its typical colour
+  # is not grey [0..1]
+  min_table_colour_share: 0.1
+  # coloured cables whose difference from the table is less than this share brightness (red
+  # on a green mat): the grey picture adds their colour difference [0..1]
   min_brightness_share: 0.6
   # long side of the downscaled copy on which the cable width is first probed [256..4096]
   probe_long_side_px: 960

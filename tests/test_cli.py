@@ -414,6 +414,17 @@ def test_score_of_the_truth_itself_is_100(
     assert re.search(r"\b0(\.0+)?\s*%", capsys.readouterr().out)
 
 
+def test_score_with_its_two_files_swapped_says_so(
+    inputs: Inputs,
+    scene_run: tuple[subprocess.CompletedProcess[str], Path],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    _, out = scene_run
+    assert main(["score", str(out / "traces.json"), str(inputs.scene_gt)]) != 0
+    err = capsys.readouterr().err
+    assert one_line(err) and "this is a traces.json" in err and "ground truth first" in err
+
+
 @pytest.mark.parametrize(
     "traces",
     ["[1, 2]", '{"cables": 3}', '{"cables": [{"path": [[0, 0], ["a", 1]]}]}', '{"cables": ['],

@@ -118,7 +118,13 @@ def load_ground_truth(path: str | Path) -> SceneGroundTruth:
         GroundTruthError: the file is missing, unreadable, not JSON, or breaks the contract.
     """
     source = str(path)
-    return SceneGroundTruth.from_dict(_read_json(path), source=source)
+    d = _read_json(path)
+    if isinstance(d, dict) and "px_per_cm" not in d and "divergence_points" in d:
+        raise GroundTruthError(
+            f"{source}: this is a traces.json, not a scene's ground truth (scene.json): "
+            "give the ground truth first, then the traces"
+        )
+    return SceneGroundTruth.from_dict(d, source=source)
 
 
 def load_predicted_paths(path: str | Path) -> list[np.ndarray]:

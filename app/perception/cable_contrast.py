@@ -12,12 +12,14 @@ faint in the brightness for the classical one too. The stage:
 2. measures their difference from the table: the share of it that is colour (each
    difference less its grey part, over the whole) and the share that is brightness (in grey
    levels, a grey difference c counts c in both);
-3. where they are grey things (colour share below ``min_colour_share``: every grey picture,
-   white or black cables among coloured clutter) the picture goes on as it is, untouched;
-   otherwise the segmenters see a grey picture in all three channels: the brightness, plus,
-   where the brightness is less than ``min_brightness_share`` of the difference, each pixel's
-   colour difference from the table's typical colour along the thin things' main colour axis
-   (turned to darken what brightness darkens), in grey levels.
+3. where they are grey things (colour share below ``min_colour_share``: white or black
+   cables, among coloured clutter too) on a grey table (its typical colour less than
+   ``min_table_colour_share`` colour: the network never saw a coloured table), the picture
+   goes on as it is, untouched; otherwise the segmenters see a grey picture in all three
+   channels: the brightness, plus, for coloured cables whose brightness is less than
+   ``min_brightness_share`` of their difference, each pixel's colour difference from the
+   table's typical colour along the thin things' main colour axis (turned to darken what
+   brightness darkens), in grey levels.
 
 Only the image is read. The hubs stay dark: they are dark in brightness.
 """
@@ -30,6 +32,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+from app.config import SegmentationConfig
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +57,7 @@ class ContrastImage:
     made: str  # "as is", "brightness" or "brightness and colour"
     brightness_share: float  # of the thin things' difference from the table (1: all)
     colour_share: float  # of the same, the part that is not grey (0: grey things)
+    table_colour_share: float  # of the table's typical colour, the part that is not grey
 
 
 @dataclass(frozen=True)
@@ -87,37 +92,46 @@ def _thin_things(diff: np.ndarray) -> _ThinThings | None:
     return _ThinThings(min(brightness, 1.0), colour, axis)
 
 
-def contrast_image(
-    rgb: np.ndarray, min_brightness_share: float, min_colour_share: float
-) -> ContrastImage:
+def _table_colour_share(reference: np.ndarray) -> float:
+    """How coloured the table is: its typical colour's part that is not grey, over the whole."""
+    return float(
+        np.linalg.norm(reference - reference.mean()) / max(float(np.linalg.norm(reference)), 1.0)
+    )
+
+
+def contrast_image(rgb: np.ndarray, cfg: SegmentationConfig) -> ContrastImage:
     """The image for the segmenters (see the module docstring)."""
-    if rgb.ndim != 3 or rgb.shape[2] != 3 or min_brightness_share <= 0.0:
-        return ContrastImage(rgb, "as is", 1.0, 0.0)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or not cfg.grey_for_colour:
+        return ContrastImage(rgb, "as is", 1.0, 0.0, 0.0)
     h, w = rgb.shape[:2]
     scale = min(1.0, _PROBE_LONG_SIDE / max(h, w))
     probe = cv2.resize(rgb, (max(8, round(w * scale)), max(8, round(h * scale))), cv2.INTER_AREA)
     table = cv2.medianBlur(probe, _WINDOW_PX)
+    reference = np.median(probe.reshape(-1, 3), axis=0).astype(np.float32)
+    table_share = _table_colour_share(reference)
     thin = _thin_things((probe.astype(np.float32) - table.astype(np.float32)).reshape(-1, 3))
-    if thin is None or thin.colour_share < min_colour_share:
-        # Grey things on the table (or nothing): the image as it is, clutter's colour and all.
-        share = 1.0 if thin is None else thin.brightness_share
-        return ContrastImage(rgb, "as is", share, 0.0 if thin is None else thin.colour_share)
+    brightness = 1.0 if thin is None else thin.brightness_share
+    colour = 0.0 if thin is None else thin.colour_share
+    coloured_cables = thin is not None and colour >= cfg.min_colour_share
+    if not coloured_cables and table_share < cfg.min_table_colour_share:
+        # Grey things on a grey table (or nothing): the image as it is, clutter's colour and all.
+        return ContrastImage(rgb, "as is", brightness, colour, table_share)
     grey = rgb.astype(np.float32) @ _LUMA
     made = "brightness"
-    if thin.brightness_share < min_brightness_share:
+    if coloured_cables and brightness < cfg.min_brightness_share:
         # Brightness plus the colour difference from the table's typical colour along the
         # axis, in grey levels (c along a unit axis is c / sqrt(3), as for a grey difference).
-        reference = np.median(probe.reshape(-1, 3), axis=0).astype(np.float32)
         grey += (rgb.astype(np.float32) - reference) @ thin.axis / math.sqrt(3.0)
         made = "brightness and colour"
     grey8 = np.clip(np.rint(grey), 0, 255).astype(np.uint8)
     logger.info(
-        "coloured cables (%.2f of their difference from the table is colour, %.2f brightness): "
-        "segmenting the %s",
-        thin.colour_share,
-        thin.brightness_share,
+        "a coloured picture (the table %.2f colour; the cables' difference from it %.2f colour, "
+        "%.2f brightness): segmenting the %s",
+        table_share,
+        colour,
+        brightness,
         made,
     )
     return ContrastImage(
-        np.repeat(grey8[:, :, None], 3, axis=2), made, thin.brightness_share, thin.colour_share
+        np.repeat(grey8[:, :, None], 3, axis=2), made, brightness, colour, table_share
     )

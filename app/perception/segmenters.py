@@ -36,7 +36,7 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
     """Segment the cables of an RGB uint8 image with the configured segmenter, on the image's
     brightness or, for cables that differ from the table by their colour, on that colour
     difference (:mod:`app.perception.cable_contrast`)."""
-    rgb = contrast_image(rgb, cfg.min_brightness_share, cfg.min_colour_share).rgb
+    rgb = contrast_image(rgb, cfg).rgb
     if cfg.segmenter == "classical":
         return segment_cables(rgb, cfg)
     learned = segment_cables_learned(rgb, cfg)

@@ -39,9 +39,10 @@ def _percent(scene, image, cfg) -> float:
 def test_a_grey_picture_goes_to_the_segmenters_as_it_is(cfg):
     scene = _grey_scene(2, 51)
     seg_cfg = cfg.segmentation
-    out = contrast_image(scene.image, seg_cfg.min_brightness_share, seg_cfg.min_colour_share)
+    out = contrast_image(scene.image, seg_cfg)
     assert out.made == "as is" and out.rgb is scene.image
     assert out.colour_share < 0.1 and out.brightness_share > 0.9
+    assert out.table_colour_share < 0.05
 
 
 def test_coloured_stickers_on_a_busy_table_leave_the_picture_as_it_is(cfg):
@@ -51,8 +52,31 @@ def test_coloured_stickers_on_a_busy_table_leave_the_picture_as_it_is(cfg):
     for polarity in ("light_on_dark", "dark_on_light"):
         spec = tier_spec(3, 1920, 1080, backdrop="cluttered", polarity=polarity)
         image = render_scene(spec, 702).image
-        out = contrast_image(image, seg_cfg.min_brightness_share, seg_cfg.min_colour_share)
+        out = contrast_image(image, seg_cfg)
         assert out.made == "as is", polarity
+
+
+def test_a_coloured_table_gives_the_segmenters_its_brightness(cfg):
+    """Black cables on light wood are grey things, but the table is coloured: the network
+    never saw one, so both segmenters get the brightness."""
+    scene = _grey_scene(2, 51)
+    out = contrast_image(_tinted(scene, (30, 30, 30), (190, 150, 105)), cfg.segmentation)
+    assert out.made == "brightness" and out.table_colour_share > 0.15
+    assert out.colour_share < cfg.segmentation.min_colour_share
+    grey = out.rgb
+    assert np.array_equal(grey[..., 0], grey[..., 1]) and np.array_equal(grey[..., 0], grey[..., 2])
+
+
+def test_dark_cables_on_a_wooden_table_are_traced_like_on_a_grey_one(cfg):
+    """Before the grey picture these three scenes on wood scored 8-42% (the learned mask,
+    taken by auto, missed most of the cables), against 70-93% on a grey table as bright."""
+    on_grey, on_wood = [], []
+    for seed in (53, 54, 55):
+        scene = _grey_scene(1, seed)
+        on_grey.append(_percent(scene, _tinted(scene, (30, 30, 30), (156, 156, 156)), cfg))
+        on_wood.append(_percent(scene, _tinted(scene, (30, 30, 30), (190, 150, 105)), cfg))
+    assert np.mean(on_grey) > 70.0
+    assert min(on_wood) > 50.0 and np.mean(on_wood) > np.mean(on_grey) - 12.0, (on_wood, on_grey)
 
 
 def test_cables_that_differ_only_in_colour_stand_out_in_the_grey_image(cfg):
@@ -62,7 +86,7 @@ def test_cables_that_differ_only_in_colour_stand_out_in_the_grey_image(cfg):
     table = ~cv2.dilate(mask.astype(np.uint8), np.ones((9, 9), np.uint8)).astype(bool)
     luma = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32)
     seg_cfg = cfg.segmentation
-    out = contrast_image(image, seg_cfg.min_brightness_share, seg_cfg.min_colour_share)
+    out = contrast_image(image, seg_cfg)
     assert out.made == "brightness and colour"
     grey = out.rgb[..., 0].astype(np.float32)
     assert abs(np.median(luma[mask]) - np.median(luma[table])) < 25.0
