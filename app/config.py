@@ -55,7 +55,10 @@ class SegmentationConfig:
         0.0, 1.0, "coloured cables: more than this share of their difference from the table"
     )
     min_table_colour_share: float = bounded(
-        0.0, 1.0, "a coloured table: more than this share of its typical colour is not grey"
+        0.0,
+        1.0,
+        "a coloured table: more than this share of its typical colour is not grey (dark cables "
+        "on one get the grey picture too)",
     )
     min_brightness_share: float = bounded(
         0.0,

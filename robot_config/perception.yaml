@@ -23,7 +23,7 @@ segmentation:
   # coloured cables: more than this share of their difference from the table is colour [0..1]
   min_colour_share: 0.5
   # a coloured table (wood, a green cutting mat): more than this share of its typical colour
-  # is not grey [0..1]
+  # is not grey; dark cables on one get the grey picture too [0..1]
   min_table_colour_share: 0.1
   # coloured cables whose difference from the table is less than this share brightness (red
   # on a green mat): the grey picture adds their colour difference [0..1]

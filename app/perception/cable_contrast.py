@@ -13,13 +13,14 @@ faint in the brightness for the classical one too. The stage:
    difference less its grey part, over the whole) and the share that is brightness (in grey
    levels, a grey difference c counts c in both);
 3. where they are grey things (colour share below ``min_colour_share``: white or black
-   cables, among coloured clutter too) on a grey table (its typical colour less than
-   ``min_table_colour_share`` colour: the network never saw a coloured table), the picture
-   goes on as it is, untouched; otherwise the segmenters see a grey picture in all three
-   channels: the brightness, plus, for coloured cables whose brightness is less than
-   ``min_brightness_share`` of their difference, each pixel's colour difference from the
-   table's typical colour along the thin things' main colour axis (turned to darken what
-   brightness darkens), in grey levels.
+   cables, among coloured clutter too), the picture goes on as it is, untouched, unless they
+   are darker than a coloured table (its typical colour more than ``min_table_colour_share``
+   colour, wood or a green mat: the network misses dark cables there, while on a coloured
+   table light ones it finds, helped by the clutter's colour); otherwise the segmenters see
+   a grey picture in all three channels: the brightness, plus, for coloured cables whose
+   brightness is less than ``min_brightness_share`` of their difference, each pixel's colour
+   difference from the table's typical colour along the thin things' main colour axis
+   (turned to darken what brightness darkens), in grey levels.
 
 Only the image is read. The hubs stay dark: they are dark in brightness.
 """
@@ -67,6 +68,7 @@ class _ThinThings:
     brightness_share: float  # median |brightness difference| / median colour distance
     colour_share: float  # median share of each difference's norm that is not grey
     axis: np.ndarray  # unit RGB axis of their difference with the grey taken out
+    darker: bool  # most of them are darker than the table
 
 
 def _thin_things(diff: np.ndarray) -> _ThinThings | None:
@@ -89,7 +91,7 @@ def _thin_things(diff: np.ndarray) -> _ThinThings | None:
     # Turned so that it darkens what brightness darkens (and lightens what it lightens).
     if float(np.median((chroma @ axis) * np.sign(luma))) < 0.0:
         axis = -axis
-    return _ThinThings(min(brightness, 1.0), colour, axis)
+    return _ThinThings(min(brightness, 1.0), colour, axis, float(np.median(luma)) < 0.0)
 
 
 def _table_colour_share(reference: np.ndarray) -> float:
@@ -113,8 +115,14 @@ def contrast_image(rgb: np.ndarray, cfg: SegmentationConfig) -> ContrastImage:
     brightness = 1.0 if thin is None else thin.brightness_share
     colour = 0.0 if thin is None else thin.colour_share
     coloured_cables = thin is not None and colour >= cfg.min_colour_share
-    if not coloured_cables and table_share < cfg.min_table_colour_share:
-        # Grey things on a grey table (or nothing): the image as it is, clutter's colour and all.
+    # Dark cables on a coloured table: the network misses most of them. Light ones it finds,
+    # and there the clutter's colour helps it (measured: README, "Coloured cables").
+    dark_on_coloured = (
+        thin is not None and thin.darker and table_share >= cfg.min_table_colour_share
+    )
+    if not coloured_cables and not dark_on_coloured:
+        # Grey things (or nothing), light ones on any table and dark ones on a grey table:
+        # the image as it is, clutter's colour and all.
         return ContrastImage(rgb, "as is", brightness, colour, table_share)
     grey = rgb.astype(np.float32) @ _LUMA
     made = "brightness"

@@ -56,15 +56,18 @@ def test_coloured_stickers_on_a_busy_table_leave_the_picture_as_it_is(cfg):
         assert out.made == "as is", polarity
 
 
-def test_a_coloured_table_gives_the_segmenters_its_brightness(cfg):
-    """Black cables on light wood are grey things, but the table is coloured: the network
-    never saw one, so both segmenters get the brightness."""
+def test_dark_cables_on_a_coloured_table_give_the_segmenters_its_brightness(cfg):
+    """Black cables on light wood are grey things, but dark on a coloured table, where the
+    network misses them: both segmenters get the brightness."""
     scene = _grey_scene(2, 51)
     out = contrast_image(_tinted(scene, (30, 30, 30), (190, 150, 105)), cfg.segmentation)
     assert out.made == "brightness" and out.table_colour_share > 0.15
     assert out.colour_share < cfg.segmentation.min_colour_share
     grey = out.rgb
     assert np.array_equal(grey[..., 0], grey[..., 1]) and np.array_equal(grey[..., 0], grey[..., 2])
+    # Light cables on the same table the network finds, helped by the clutter's colour.
+    light = _tinted(scene, (225, 225, 225), (190, 150, 105))
+    assert contrast_image(light, cfg.segmentation).made == "as is"
 
 
 def test_dark_cables_on_a_wooden_table_are_traced_like_on_a_grey_one(cfg):
