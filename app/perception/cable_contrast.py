@@ -107,7 +107,8 @@ def contrast_image(rgb: np.ndarray, cfg: SegmentationConfig) -> ContrastImage:
         return ContrastImage(rgb, "as is", 1.0, 0.0, 0.0)
     h, w = rgb.shape[:2]
     scale = min(1.0, _PROBE_LONG_SIDE / max(h, w))
-    probe = cv2.resize(rgb, (max(8, round(w * scale)), max(8, round(h * scale))), cv2.INTER_AREA)
+    size = (max(8, round(w * scale)), max(8, round(h * scale)))
+    probe = cv2.resize(rgb, size, interpolation=cv2.INTER_AREA)
     table = cv2.medianBlur(probe, _WINDOW_PX)
     reference = np.median(probe.reshape(-1, 3), axis=0).astype(np.float32)
     table_share = _table_colour_share(reference)
