@@ -89,7 +89,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     paired = len(result.paired_connectors)
     seen = (
         f"cable width {result.cable_width_px:.1f} px, {result.polarity.value.replace('_', ' ')} "
-        f"({result.segmentation.source} mask)"
+        f"({result.segmentation.source} mask{_picture_note(result.segmentation.picture)})"
         if result.cable_width_px > 0
         else "no cables found"
     )
@@ -192,6 +192,11 @@ def cmd_scene(args: argparse.Namespace) -> int:
         f"wrote {image_path}, {out / (stem + '.json')} and {out / (stem + '_truth.png')}\n"
     )
     return 0
+
+
+def _picture_note(picture: str) -> str:
+    """How the segmenters saw a coloured picture, for the trace summary ("" for as it is)."""
+    return "" if picture == "as is" else f"; a coloured picture, segmented by its {picture}"
 
 
 def _synthetic_scene(args: argparse.Namespace) -> tuple:

@@ -326,6 +326,29 @@ def test_trace_with_redraws_says_which_draw_it_kept(
     assert doc["redraws"]["kept"] in (0, 1) and len(doc["redraws"]["untraced_shares"]) == 2
 
 
+def test_trace_of_a_coloured_picture_says_how_it_was_seen(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from app.scenes.tint import tint, tint_spec
+
+    scene = render_scene(tint_spec(tier_spec(1, 960, 540)), 4)
+    red_on_green = tint(scene.image, scene.ground_truth, (200, 45, 40), (70, 130, 80))
+    image = tmp_path / "red.png"
+    cv2.imwrite(str(image), cv2.cvtColor(red_on_green, cv2.COLOR_RGB2BGR))
+    code, out, err = trace_in_process(capsys, image, tmp_path / "r")
+    assert code == 0, err
+    assert "a coloured picture, segmented by its brightness and colour" in out.splitlines()[0]
+    code, out, err = trace_in_process(capsys, _write_grey(scene, tmp_path), tmp_path / "g")
+    assert code == 0, err
+    assert "coloured" not in out.splitlines()[0]
+
+
+def _write_grey(scene: Any, tmp_path: Path) -> Path:
+    path = tmp_path / "grey.png"
+    cv2.imwrite(str(path), cv2.cvtColor(scene.image, cv2.COLOR_RGB2BGR))
+    return path
+
+
 # ---------------------------------------------------------------------------------------------
 # A real scene
 # ---------------------------------------------------------------------------------------------

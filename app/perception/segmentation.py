@@ -44,6 +44,9 @@ class CableMask:
     # The learned segmenter's cable probability, at its network's scale (None: classical).
     probability: np.ndarray | None = None
     source: str = "classical"  # which segmenter made the mask: classical or learned
+    # what the segmenters saw (cable_contrast.py): "as is", or for a coloured picture
+    # "brightness" or "brightness and colour"
+    picture: str = "as is"
 
     @classmethod
     def nothing(

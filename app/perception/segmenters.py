@@ -36,12 +36,13 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
     """Segment the cables of an RGB uint8 image with the configured segmenter, on the image's
     brightness or, for cables that differ from the table by their colour, on that colour
     difference (:mod:`app.perception.cable_contrast`)."""
-    rgb = contrast_image(rgb, cfg).rgb
+    seen = contrast_image(rgb, cfg)
+    rgb = seen.rgb
     if cfg.segmenter == "classical":
-        return segment_cables(rgb, cfg)
+        return dataclasses.replace(segment_cables(rgb, cfg), picture=seen.made)
     learned = segment_cables_learned(rgb, cfg)
     if cfg.segmenter == "learned":
-        return learned
+        return dataclasses.replace(learned, picture=seen.made)
     classical = segment_cables(rgb, cfg)
     foreign = foreign_share(classical, learned)
     chosen = learned if foreign > cfg.auto_max_foreign_share else classical
@@ -50,7 +51,7 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
         foreign,
         chosen.source,
     )
-    return dataclasses.replace(chosen, probability=learned.probability)
+    return dataclasses.replace(chosen, probability=learned.probability, picture=seen.made)
 
 
 def foreign_share(classical: CableMask, learned: CableMask) -> float:
