@@ -12,6 +12,9 @@
   (prints, paper, stickers, thin lines) enters the classical mask and not the learned one
   (shares of 0.07-0.82).
 
+Before either runs, a coloured picture may be turned grey for both
+(:mod:`app.perception.cable_contrast`); the mask records how (``CableMask.picture``).
+
 The learned and auto segmenters need the model file: a missing or broken one is an error that
 names the file, never a quiet switch to the classical segmenter.
 """
