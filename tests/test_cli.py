@@ -338,9 +338,13 @@ def test_trace_of_a_coloured_picture_says_how_it_was_seen(
     code, out, err = trace_in_process(capsys, image, tmp_path / "r")
     assert code == 0, err
     assert "a coloured picture, segmented by its brightness and colour" in out.splitlines()[0]
+    doc = json.loads((tmp_path / "r" / "traces.json").read_text(encoding="utf-8"))
+    assert doc["segmented"] == "brightness and colour"
     code, out, err = trace_in_process(capsys, _write_grey(scene, tmp_path), tmp_path / "g")
     assert code == 0, err
     assert "coloured" not in out.splitlines()[0]
+    doc = json.loads((tmp_path / "g" / "traces.json").read_text(encoding="utf-8"))
+    assert doc["segmented"] == "as is"
 
 
 def _write_grey(scene: Any, tmp_path: Path) -> Path:

@@ -6,7 +6,9 @@ connector whose cable could not be paired, e.g. the odd one out), each divergenc
 ``plan`` (below), each object its ``centre``, ``short_axis`` (unit vector along its short side),
 side lengths ``short_side_px`` / ``long_side_px`` and ``hides_cable`` (a cable enters it,
 whether or not a trace reached it), and the top level ``cable_width_px``, ``polarity``,
-``untraced`` (below) and ``warnings``; with redraws on (app/perception/redraws.py),
+``segmented`` (what the segmenters saw, app/perception/cable_contrast.py: ``"as is"``, or for a
+coloured picture ``"brightness"`` or ``"brightness and colour"``), ``untraced`` (below) and
+``warnings``; with redraws on (app/perception/redraws.py),
 ``redraws``: ``kept`` (which draw the result is, 0 the image itself) and every draw's
 ``untraced_shares``; ``second_tries`` (app/perception/second_tries.py): every kept second try,
 its ``trace`` (the index in connector order, which is its start connector's), the ``point``
@@ -167,6 +169,7 @@ def traces_document(result: PerceptionResult, image_name: str) -> dict[str, Any]
         "version": __version__,
         "cable_width_px": _r(result.cable_width_px),
         "polarity": result.polarity.value,
+        "segmented": result.segmentation.picture,
         "untraced": {
             "share": _r(result.untraced.share, 4),
             "length_px": _r(result.untraced.length_px, 1),
