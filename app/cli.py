@@ -26,7 +26,7 @@ from app.learning import train_junction
 from app.learning.train_segmenter import add_training_arguments, train_from_args
 from app.real_cell_cli import add_real_cell_commands
 from app.scenes.backdrops import BACKDROPS
-from app.scenes.tint import parse_colours, tint, tint_spec
+from app.scenes.tint import parse_colours, render_look
 
 logger = logging.getLogger("trace")
 
@@ -200,7 +200,7 @@ def _picture_note(picture: str) -> str:
 
 
 def _synthetic_scene(args: argparse.Namespace) -> tuple:
-    from app.scenes.synthetic import render_scene, tier_spec
+    from app.scenes.synthetic import tier_spec
 
     if args.clutter != "none":
         raise TraceError("--clutter needs the simulated cell (--renderer sim)")
@@ -215,13 +215,9 @@ def _synthetic_scene(args: argparse.Namespace) -> tuple:
     )
     if args.polarity:
         spec = dataclasses.replace(spec, polarity=args.polarity)
-    if not args.colours:
-        scene = render_scene(spec, seed=args.seed)
-        return scene.image, scene.ground_truth
-    if args.polarity:
+    if args.colours and args.polarity:
         raise TraceError("--colours set the polarity themselves: give one or the other")
-    scene = render_scene(tint_spec(spec), seed=args.seed)
-    return tint(scene.image, scene.ground_truth, *args.colours), scene.ground_truth
+    return render_look(spec, args.seed, args.colours)
 
 
 def _sim_scene(args: argparse.Namespace) -> tuple:

@@ -49,7 +49,7 @@ from app.perception.redraws import noisy_copy
 from app.perception.untraced import untraced_warning
 from app.progress import show_progress
 from app.scenes.synthetic import cable_mask
-from app.scenes.tint import Colour, tint, tint_spec
+from app.scenes.tint import Colour, render_look
 
 logger = logging.getLogger(__name__)
 
@@ -191,7 +191,7 @@ def _synthetic_scene(
     shading: float = 1.0,
     colours: tuple[Colour, Colour] | None = None,
 ):
-    from app.scenes.synthetic import render_scene, tier_spec
+    from app.scenes.synthetic import tier_spec
 
     spec = tier_spec(
         tier,
@@ -203,11 +203,7 @@ def _synthetic_scene(
         rim_strength=rim_strength,
         shading=shading,
     )
-    if colours is None:
-        scene = render_scene(spec, seed)
-        return scene.image, scene.ground_truth
-    scene = render_scene(tint_spec(spec), seed)
-    return tint(scene.image, scene.ground_truth, *colours), scene.ground_truth
+    return render_look(spec, seed, colours)
 
 
 def _by_angle(caught: list[int], departures: list[int]) -> str:

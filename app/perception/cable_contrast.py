@@ -76,11 +76,12 @@ def _thin_things(diff: np.ndarray) -> _ThinThings | None:
     ``diff``: N x 3 colour differences from the table."""
     dist = np.linalg.norm(diff, axis=1) / math.sqrt(3.0)  # a grey difference c counts c
     cut = max(float(np.quantile(dist, 1.0 - _THIN_SHARE)), _MIN_DIFFERENCE)
-    thin = diff[dist >= cut]
+    is_thin = dist >= cut
+    thin = diff[is_thin]
     if len(thin) < 20:
         return None
     luma = thin @ _LUMA
-    brightness = float(np.median(np.abs(luma)) / max(float(np.median(dist[dist >= cut])), 1e-6))
+    brightness = float(np.median(np.abs(luma)) / max(float(np.median(dist[is_thin])), 1e-6))
     # Each difference less its grey part (its mean over R, G, B).
     chroma = thin - thin.mean(axis=1, keepdims=True)
     colour = float(

@@ -40,12 +40,16 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
     brightness or, for cables that differ from the table by their colour, on that colour
     difference (:mod:`app.perception.cable_contrast`)."""
     seen = contrast_image(rgb, cfg)
-    rgb = seen.rgb
+    return dataclasses.replace(_segment(seen.rgb, cfg), picture=seen.made)
+
+
+def _segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
+    """The configured segmenter's mask of ``rgb`` (the picture the segmenters see)."""
     if cfg.segmenter == "classical":
-        return dataclasses.replace(segment_cables(rgb, cfg), picture=seen.made)
+        return segment_cables(rgb, cfg)
     learned = segment_cables_learned(rgb, cfg)
     if cfg.segmenter == "learned":
-        return dataclasses.replace(learned, picture=seen.made)
+        return learned
     classical = segment_cables(rgb, cfg)
     foreign = foreign_share(classical, learned)
     chosen = learned if foreign > cfg.auto_max_foreign_share else classical
@@ -54,7 +58,7 @@ def segment(rgb: np.ndarray, cfg: SegmentationConfig) -> CableMask:
         foreign,
         chosen.source,
     )
-    return dataclasses.replace(chosen, probability=learned.probability, picture=seen.made)
+    return dataclasses.replace(chosen, probability=learned.probability)
 
 
 def foreign_share(classical: CableMask, learned: CableMask) -> float:

@@ -404,7 +404,7 @@ class CableTracer:
             and result.end_connector is not None
             and result.end_connector not in closed
             and len(closed) < self._cfg.own_hub_retries
-            and _length(result.path) <= self._cfg.own_hub_retry_widths * self._seg.cable_width_px
+            and result.length_px <= self._cfg.own_hub_retry_widths * self._seg.cable_width_px
         ):
             closed.append(result.end_connector)
             result = self._trace_once(connector, at_xy, heading, tuple(closed))
@@ -653,11 +653,6 @@ class CableTracer:
             stop=stop,
             end_connector=end,
         )
-
-
-def _length(path: np.ndarray) -> float:
-    """Length of a polyline."""
-    return float(np.hypot(*np.diff(np.asarray(path, np.float64), axis=0).T).sum())
 
 
 def densify(path: np.ndarray, max_spacing_px: float) -> np.ndarray:

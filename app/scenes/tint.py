@@ -2,9 +2,10 @@
 
 The synthetic renderer draws in grey. For a look in colour, a scene is rendered with the table
 at ``TABLE_LEVEL`` and the cables at ``CABLE_LEVEL`` (:func:`tint_spec`), and then
-:func:`tint` colours it: the cables and their plugs (the ground truth's cable mask, softened
-at its edge) in the cable colour, everything else (table, shadows, hubs) in the table colour,
-mixed by each pixel's grey level between the two levels (the antialiased edge), and darker
+:func:`tint` colours it: near the cables and their plugs (the ground truth's cable mask, a
+pixel wider) the cable colour and the table colour mixed by each pixel's grey level between
+the two levels (the antialiased edge), everything else (table, shadows, hubs) in the table
+colour; each darker
 or lighter than them by as much as the render was (rims, shadows, hubs; the tube's
 highlight), so that shading, noise, blur and shadows stay as rendered. The ground truth is
 the grey scene's.
@@ -18,7 +19,7 @@ import cv2
 import numpy as np
 
 from app.errors import TraceError
-from app.scenes.synthetic import SceneSpec, cable_mask
+from app.scenes.synthetic import SceneSpec, cable_mask, render_scene
 
 #: The grey levels of the render that :func:`tint` maps to the two colours.
 TABLE_LEVEL, CABLE_LEVEL = 70, 200
@@ -48,6 +49,18 @@ def tint(image: np.ndarray, ground_truth: dict, cable: Colour, table: Colour) ->
         np.array(cable, np.float32) * (np.maximum(grey, CABLE_LEVEL) / CABLE_LEVEL)[..., None]
     )
     return np.clip((1.0 - a) * on_table + a * on_cable, 0, 255).astype(np.uint8)
+
+
+def render_look(
+    spec: SceneSpec, seed: int, colours: tuple[Colour, Colour] | None
+) -> tuple[np.ndarray, dict]:
+    """(image, ground truth) of a synthetic scene: as ``spec`` draws it, or with ``colours``
+    (cable, table) its :func:`tint_spec` render coloured by :func:`tint`."""
+    if colours is None:
+        scene = render_scene(spec, seed)
+        return scene.image, scene.ground_truth
+    scene = render_scene(tint_spec(spec), seed)
+    return tint(scene.image, scene.ground_truth, *colours), scene.ground_truth
 
 
 def parse_colours(text: str) -> tuple[Colour, Colour]:
