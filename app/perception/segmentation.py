@@ -106,7 +106,12 @@ def table_background(gray: np.ndarray, window_fraction: float = 1.0 / 12.0) -> n
     h, w = gray.shape
     side = 7  # median window, in pixels of the small copy
     f = side / (window_fraction * max(h, w))
-    small = cv2.resize(gray, (max(8, round(w * f)), max(8, round(h * f))), cv2.INTER_AREA)
+    # Bilinear, a sample every few pixels: the median then reads the table between the cables
+    # rather than an average that smears them in. (Written once as a third positional
+    # argument, INTER_AREA, which cv2.resize takes for its output array, not the method.)
+    small = cv2.resize(
+        gray, (max(8, round(w * f)), max(8, round(h * f))), interpolation=cv2.INTER_LINEAR
+    )
     med = cv2.medianBlur(np.clip(small, 0, 255).astype(np.uint8), side).astype(np.float32)
     med = cv2.GaussianBlur(med, (0, 0), 1.5)
     return cv2.resize(med, (w, h), interpolation=cv2.INTER_LINEAR)
@@ -163,7 +168,10 @@ def _threshold(response: np.ndarray, noise: float, width: float, cfg: Segmentati
     # Local cable contrast: the strongest response within ~8 widths, smoothed.
     h, w = response.shape
     f = min(1.0, 2.0 / max(width, 1.0))
-    small = cv2.resize(response, (max(4, round(w * f)), max(4, round(h * f))), cv2.INTER_AREA)
+    # Bilinear, as it has always been (see table_background).
+    small = cv2.resize(
+        response, (max(4, round(w * f)), max(4, round(h * f))), interpolation=cv2.INTER_LINEAR
+    )
     k = _odd(8.0 * width * f)
     peak = cv2.dilate(small, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
     peak = cv2.GaussianBlur(peak, (0, 0), k / 2.0)
