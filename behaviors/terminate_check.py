@@ -1,4 +1,5 @@
-"""Terminate check: the episode ends when every cable is resolved and consistent, or at T_max."""
+"""Terminate check: the episode ends when every cable is resolved and consistent, when the
+traces explain the picture (next to no cable on no trace, no object hiding one), or at T_max."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from app.tree import keys
-from app.tree.action_choice import is_consistent
+from app.tree.action_choice import is_consistent, is_explained
 from app.tree.episode_state import EndReason, EpisodeEnd
 from app.tree.tree_config import TreeConfig
 
@@ -25,10 +26,14 @@ class TerminateCheck(py_trees.behaviour.Behaviour):
 
     def update(self) -> Status:
         confirmed = self.bb.get(keys.MEMORY).confirmed if self.bb.exists(keys.MEMORY) else ()
-        done, why = is_consistent(self.bb.get(keys.PERCEPTION), confirmed)
+        result = self.bb.get(keys.PERCEPTION)
+        done, why = is_consistent(result, confirmed)
+        explained, because = is_explained(result, self.cfg.explained_max_untraced_share)
         step = self.bb.get(keys.STEP)
         if done:
             self.bb.set(keys.END, EpisodeEnd(EndReason.RESOLVED, why))
+        elif explained:
+            self.bb.set(keys.END, EpisodeEnd(EndReason.EXPLAINED, because))
         elif step >= self.cfg.max_steps:
             message = f"T_max = {self.cfg.max_steps} steps reached; {why}"
             self.bb.set(keys.END, EpisodeEnd(EndReason.T_MAX, message))

@@ -4,6 +4,13 @@
 
 # T_max: an episode ends after this many steps (primitives) at the latest [1..100]
 max_steps: 10
+# an episode also ends when the traces explain the picture: at most this share of its cable on
+# no trace (app/perception/untraced.py) and no object hiding a cable, even where pairs are left
+# unresolved. Measured in the simulated cell, a step so explained was 91.8% correct on average
+# and the steps after acting from one about 81%: acting there re-draws the answer more often
+# than it mends it (README, "The closed loop"). 0 ends only on resolved pairs, as the paper
+# does [0..1]
+explained_max_untraced_share: 0.005
 # two primitives closer than this are at the same place [0.5..50]
 same_place_widths: 8.0
 # a primitive runs at most this often at the same place, and never again there once a run

@@ -85,7 +85,7 @@ def test_an_episode_runs_in_the_simulated_cell_and_writes_its_run_folder(tmp_pat
     ):
         assert (out / name).is_file(), name
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["ended"] in ("resolved", "t_max", "no_action")
+    assert metrics["ended"] in ("resolved", "explained", "t_max", "no_action")
     assert 0.0 <= metrics["initial_percent"] <= 100.0
     assert metrics["steps"] == len(json.loads((out / "episode.json").read_text())["steps"])
     assert metrics["steps"] <= 2  # T_max = 1: at most one primitive, then one last look

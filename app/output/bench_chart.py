@@ -86,6 +86,7 @@ def bench_markdown(bench: dict) -> str:
         "perception s/cable",
         "wall s/episode",
         "ended resolved (a pair wrong)",
+        "ended explained",
         "failed",
     ]
     lines = [
@@ -116,6 +117,7 @@ def bench_markdown(bench: dict) -> str:
             _f(row.get("perception_s_per_cable"), 2),
             _f(row.get("episode_wall_s")),
             _resolved_ends(row),
+            "–" if row.get("explained_ends") is None else _md(row.get("explained_ends")),
             "–" if row.get("failed_trials") is None else _md(row.get("failed_trials")),
         ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -19,6 +19,12 @@ A point is skipped when perception has no plan for it, when the same primitive r
 or when its skill cannot be planned (no IK, refused by the safety gate); the first one left is
 the step's action, and every skipped one is recorded with the reason.
 
+**Explained** (:func:`is_explained`): the episode also ends, pairs resolved or not, when next
+to no cable in the picture lies on no trace (``explained_max_untraced_share``) and no object
+hides a cable. In the simulated cell such a step's answer was right for about nine tenths of
+the cable length on average, and acting from it re-drew the answer lower more often than it
+mended it (README, "The closed loop").
+
 **Done** (:func:`is_consistent`): every connector in a resolved pair, no divergence point
 left but contacts of resolved pairs, and those only once the pairing has come out the same
 after a primitive ran on it (:class:`~app.tree.episode_state.AttemptMemory`'s confirmed
@@ -129,6 +135,29 @@ def is_consistent(
             "primitive at their contacts"
         )
     return True, f"every pair resolved and consistent ({n // 2} cables)"
+
+
+def is_explained(result: PerceptionResult, max_untraced_share: float) -> tuple[bool, str]:
+    """Whether the traces explain the picture: at most ``max_untraced_share`` of its cable on
+    no trace (:mod:`app.perception.untraced`) and no object hiding a cable, with connectors
+    found; and a sentence saying so or why not. (0 turns the rule off.)"""
+    n = len(result.connectors)
+    if max_untraced_share <= 0.0:
+        return False, "the explained-picture rule is off"
+    if n == 0:
+        return False, "no connector found in the image"
+    # An object a cable runs under hides some of the picture's cable, traced or not.
+    hiding = sum(bool(o.occludes) or o.hides_cable for o in result.objects)
+    if hiding:
+        return False, f"{hiding} object(s) hide a cable"
+    share = result.untraced.share
+    if share > max_untraced_share:
+        return False, f"{share:.1%} of the picture's cable lies on no trace"
+    unpaired = n - len(result.paired_connectors)
+    return True, (
+        f"the traces explain the picture ({share:.1%} of its cable on no trace); "
+        f"{unpaired} of {n} connectors not in a resolved pair"
+    )
 
 
 def _candidates(

@@ -12,9 +12,10 @@ best step (the highest percent correct any of its steps reached: what the tree l
 stopping there, which it cannot know from the image), the trials with every cable correct,
 primitives per trial by type, the scenes' crossings and tangential crossings, perception time
 per cable, wall time per episode, the trials that ended resolved and, of those, the ones
-with a resolved pair that is not one true cable (:mod:`app.evaluation.resolved_pairs`), and
-the trials that failed (an error, or an episode ended by a fault). ``--baseline one-way``
-runs the same scenes with the ablation's baseline (:mod:`app.perception.one_way`).
+with a resolved pair that is not one true cable (:mod:`app.evaluation.resolved_pairs`), the
+trials that ended because the traces explained the picture, and the trials that failed (an
+error, or an episode ended by a fault). ``--baseline one-way`` runs the same scenes with the
+ablation's baseline (:mod:`app.perception.one_way`).
 ``bench.json``, ``bench.md``, ``bench.png`` and every trial's figures (``trials.json``) go to
 the output folder.
 """
@@ -36,6 +37,8 @@ from app.errors import TraceError
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.resolved_pairs import resolved_pairs_right
 from app.output.bench_chart import bench_markdown, write_bench_chart
+from app.perception.pipeline import PerceptionResult
+from app.perception.types import StopReason
 from app.progress import show_progress
 from app.tree.episode_state import EndReason, Primitive
 
@@ -143,12 +146,30 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         ended_resolved_wrong=result.end.reason is EndReason.RESOLVED
         and bool(pairs_right)
         and pairs_right[-1][0] < pairs_right[-1][1],
+        # What perception alone said of each step's answer (the tree sees these, not the
+        # truth): the share of the picture's cable no trace covers, the divergence points, the
+        # share of connectors in a resolved pair and of traces that ended at a connector.
+        untraced_share_by_step=[round(s.result.untraced.share, 4) for s in result.steps],
+        points_by_step=[len(s.result.divergence_points) for s in result.steps],
+        paired_share_by_step=[_paired_share(s.result) for s in result.steps],
+        connector_end_share_by_step=[_connector_end_share(s.result) for s in result.steps],
         primitive_by_step=[
             s.action.primitive.value if s.action and s.action.primitive else None
             for s in result.steps
         ],
     )
     return row
+
+
+def _paired_share(result: PerceptionResult) -> float:
+    n = len(result.connectors)
+    return round(len(result.paired_connectors) / n, 3) if n else 0.0
+
+
+def _connector_end_share(result: PerceptionResult) -> float:
+    n = len(result.traces)
+    ends = sum(t.stop is StopReason.CONNECTOR for t in result.traces)
+    return round(ends / n, 3) if n else 0.0
 
 
 def _mean(values: list[float]) -> float | None:
@@ -192,6 +213,7 @@ def summarise(rows: list[dict[str, Any]], tiers: list[str]) -> dict[str, dict[st
             ),
             "resolved_ends": sum(r.get("ended") == EndReason.RESOLVED.value for r in scored),
             "resolved_ends_wrong": sum(bool(r.get("ended_resolved_wrong")) for r in scored),
+            "explained_ends": sum(r.get("ended") == EndReason.EXPLAINED.value for r in scored),
             "episode_wall_s": _mean([r["wall_s"] for r in mine]),
             "failed_trials": sum(bool(r.get("failed")) for r in mine),
         }

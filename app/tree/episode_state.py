@@ -33,6 +33,9 @@ class EndReason(enum.StrEnum):
 
     #: every cable traced from connector to connector, the pairs consistent
     RESOLVED = "resolved"
+    #: the traces explain the picture (next to no cable on no trace, no object hiding one),
+    #: though some pairs are not resolved
+    EXPLAINED = "explained"
     #: T_max steps taken
     T_MAX = "t_max"
     #: ambiguity left, but no primitive could be planned or all were tried without effect

@@ -7,7 +7,8 @@ One pass of the tree is one step of an episode::
       Bi-directional trace          perception: traces from every connector, pairs,
                                     divergence points and their plans, objects
       Terminate or act              (selector)
-        Terminate check             all pairs resolved and consistent, or T_max
+        Terminate check             all pairs resolved and consistent, the picture
+                                    explained, or T_max
         Act                         (selector: the first option that runs a primitive)
           Declutter?                (sequence)
             Occlusion check         an object hides part of a cable

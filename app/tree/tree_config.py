@@ -20,6 +20,12 @@ class TreeConfigError(ConfigError):
 @dataclass(frozen=True)
 class TreeConfig:
     max_steps: int = bounded(1, 100, "T_max: an episode ends after this many steps at the latest")
+    explained_max_untraced_share: float = bounded(
+        0.0,
+        1.0,
+        "an episode also ends when at most this share of the picture's cable lies on no trace "
+        "and no object hides a cable (0: only when every pair is resolved)",
+    )
     same_place_widths: float = bounded(
         0.5, 50.0, "two primitives closer than this many cable widths are at the same place"
     )

@@ -4,6 +4,7 @@ from tests.tree.conftest import (  # noqa: F401  (shared fixtures)
     cfg,
     kin,
     shallow_scene,
+    shipped_cfg,
     steep_scene,
     trace_cfg,
 )

@@ -3,6 +3,8 @@ hand: what it reads, what it writes, and the status it returns."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import py_trees
@@ -122,6 +124,42 @@ def test_terminate_check(board, trace_cfg, steep_scene, shallow_scene):
     board.set(keys.STEP, trace_cfg.tree.max_steps)
     check.tick_once()
     assert check.status is Status.SUCCESS and board.get(keys.END).reason is EndReason.T_MAX
+
+
+def test_terminate_check_ends_where_the_traces_explain_the_picture(
+    board, shipped_cfg, shallow_scene, steep_scene
+):
+    """The shallow scene's pairs are not resolved, but every stretch of its cable lies on a
+    trace: the shipped config ends there; with cable left untraced, or an object on a cable,
+    or the rule off, the tree acts."""
+    check = TerminateCheck(shipped_cfg.tree)
+    result = _perceived(board, shallow_scene, shipped_cfg)
+    assert len(result.paired_connectors) < len(result.connectors)
+    assert result.untraced.share <= shipped_cfg.tree.explained_max_untraced_share
+    check.tick_once()
+    end = board.get(keys.END)
+    assert check.status is Status.SUCCESS and end.reason is EndReason.EXPLAINED
+    assert "not in a resolved pair" in end.message
+    # Resolved pairs still end it as resolved.
+    board.set(keys.END, None)
+    _perceived(board, steep_scene, shipped_cfg)
+    check.tick_once()
+    assert board.get(keys.END).reason is EndReason.RESOLVED
+
+    def acts(cfg, perception) -> bool:
+        board.set(keys.END, None)
+        board.set(keys.PERCEPTION, perception)
+        TerminateCheck(cfg).tick_once()
+        return board.get(keys.END) is None
+
+    untraced = dataclasses.replace(result.untraced, share=0.03)
+    assert acts(shipped_cfg.tree, dataclasses.replace(result, untraced=untraced))
+    off = dataclasses.replace(shipped_cfg.tree, explained_max_untraced_share=0.0)
+    assert acts(off, result)
+    hidden = _perceived(board, _with_box(shallow_scene), shipped_cfg)
+    assert any(o.occludes for o in hidden.objects)
+    assert hidden.untraced.share <= shipped_cfg.tree.explained_max_untraced_share
+    assert acts(shipped_cfg.tree, hidden)
 
 
 def _with_box(image):

@@ -53,8 +53,17 @@ def shallow_scene() -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
-def trace_cfg() -> TraceConfig:
+def shipped_cfg() -> TraceConfig:
+    """The shipped config, as it is."""
     return load_trace_config()
+
+
+@pytest.fixture(scope="session")
+def trace_cfg(shipped_cfg: TraceConfig) -> TraceConfig:
+    """The shipped config, but an episode ends only on resolved pairs (or T_max): the test
+    scenes' traces explain the whole picture, and the tests using this config are about what
+    the tree does when it acts (the explained-picture end has its own tests)."""
+    return with_tree(shipped_cfg, explained_max_untraced_share=0.0)
 
 
 def with_tree(config: TraceConfig, **changes) -> TraceConfig:

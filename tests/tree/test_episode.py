@@ -34,6 +34,21 @@ def test_an_ambiguous_scene_gets_a_push_at_its_divergence_point(
     assert all(m.arm == action.arm for m in fake.motions[: len(fake.motions)])
 
 
+def test_an_explained_scene_ends_at_once_though_its_pairs_are_unresolved(
+    shipped_cfg, fake, kin, shallow_scene
+):
+    """With the shipped config, a picture whose cable all lies on traces ends the episode
+    before any motion, pairs resolved or not: acting there re-draws the answer."""
+    fake.show(shallow_scene)
+    episode = run_episode(shipped_cfg, fake, kin)
+    assert episode.end.reason is EndReason.EXPLAINED
+    first = episode.steps[0]
+    assert first.result.divergence_points
+    assert len(first.result.paired_connectors) < len(first.result.connectors)
+    assert len(episode.steps) == 1 and first.action is None
+    assert fake.motions == [] and fake.gripper_commands == []
+
+
 def test_a_primitive_that_changed_nothing_is_never_repeated_there(
     trace_cfg, fake, kin, shallow_scene
 ):

@@ -95,7 +95,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     from types import SimpleNamespace
 
     import app.tree.sim_episode as sim_episode
-    from app.perception.types import Connector
+    from app.perception.types import Connector, StopReason
     from app.tree.episode import EpisodeResult, StepRecord
     from app.tree.episode_bench import run_trial
     from app.tree.episode_state import EndReason, EpisodeEnd, Primitive
@@ -122,17 +122,26 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     }
     connectors = [Connector(k, tuple(xy), None, None, 1.0) for k, xy in ends.items()]
 
-    def step(index, percent, pairs, primitive):
+    def step(index, percent, pairs, primitive, untraced=0.0, points=0):
         cables = [SimpleNamespace(resolved=True, connectors=p) for p in pairs]
         cables.append(SimpleNamespace(resolved=False, connectors=(2, None)))
-        result = SimpleNamespace(cables=cables, connectors=connectors, timing_s={"total": 0.4})
+        stops = [StopReason.CONNECTOR] * 3 + [StopReason.LOST]
+        result = SimpleNamespace(
+            cables=cables,
+            connectors=connectors,
+            timing_s={"total": 0.4},
+            untraced=SimpleNamespace(share=untraced),
+            divergence_points=[None] * points,
+            paired_connectors={c for p in pairs for c in p},
+            traces=[SimpleNamespace(stop=s) for s in stops],
+        )
         action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
         return StepRecord(index, None, result, score, action, "", 1.0)
 
     steps = [
-        step(0, 60.0, [(0, 1)], Primitive.PUSH),
-        step(1, 75.5, [(0, 1), (2, 3)], Primitive.DILATION),
+        step(0, 60.0, [(0, 1)], Primitive.PUSH, untraced=0.08, points=2),
+        step(1, 75.5, [(0, 1), (2, 3)], Primitive.DILATION, untraced=0.01, points=1),
         step(2, 70.0, [(0, 3)], None),
     ]
     scene = {"cables": 2, "crossings": 12, "tangential_crossings": 2}
@@ -151,6 +160,11 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     assert row["resolved_pairs_by_step"] == [1, 2, 1]
     assert row["resolved_pairs_right_by_step"] == [1, 2, 0]
     assert row["primitive_by_step"] == ["push", "dilation", None]
+    # what perception alone said of each step
+    assert row["untraced_share_by_step"] == [0.08, 0.01, 0.0]
+    assert row["points_by_step"] == [2, 1, 0]
+    assert row["paired_share_by_step"] == [0.5, 1.0, 0.5]
+    assert row["connector_end_share_by_step"] == [0.75, 0.75, 0.75]
     assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
     assert row["ended_resolved_wrong"] is False
     json.dumps(row)
@@ -158,3 +172,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     assert row["ended_resolved_wrong"] is True
     table = summarise([row, _row("1", 50.0, 60.0, False, 1)], ["1"])["1"]
     assert (table["resolved_ends"], table["resolved_ends_wrong"]) == (1, 1)
+    assert table["explained_ends"] == 0
+    row = run(EndReason.EXPLAINED)
+    assert row["ended"] == "explained" and row["ended_resolved_wrong"] is False
+    assert summarise([row], ["1"])["1"]["explained_ends"] == 1
