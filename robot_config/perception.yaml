@@ -135,7 +135,7 @@ divergence:
   # Two traces on two cables that touch side by side also come within overlap_widths (about
   # half a width apart) and part where the cables part, each on its own: a point counts only
   # where the two ran on one line over the stretch they shared next to it. Measured with and
-  # without: README, "Measured" (the analysis)
+  # without: docs/MEASUREMENTS.md, "Perception" (the analysis)
   # their median distance there at most this (0: no check) [0..5]
   shared_line_widths: 0.35
   # over this much of the shared stretch [1..100]
@@ -143,21 +143,21 @@ divergence:
   # Where two cables run over each other for a while, the traces join (or part) at one end of
   # that stretch and the wrong one leaves its cable at the other, where that cable goes on
   # alone: cable no trace covers. A point moves along the stretch the two traces shared to
-  # where untraced cable comes near it. Measured: README, "Measured" (the analysis)
+  # where untraced cable comes near it. Measured: docs/MEASUREMENTS.md, "Perception" (the analysis)
   # untraced cable this near the shared stretch (0: points stay where the traces part) [0..10]
   snap_reach_widths: 2.0
   # looked for this far along the shared stretch from the point [1..200]
   snap_span_widths: 25.0
   # Besides the hierarchy's one point per unresolved trace: where it parts from a trace it
   # ran with for this far and, right there, runs onto a third trace or onto cable no trace
-  # covers (a switch of cables). Measured with and without: README, "Measured" (the analysis)
+  # covers (a switch of cables). Measured with and without: docs/MEASUREMENTS.md, "Perception" (the analysis)
   # a parting counts after the two traces ran together this far (0: partings are off) [0..200]
   parting_run_widths: 6.0
   # Where a resolved pair's path touches another trace (closer than contact_widths, not
   # running over the same cable) at contact_angle_deg or less, the pair may be two traces
   # that took the same wrong branch and met: a point there too. Off: at 30 degrees they
   # added 0.1-1.7 false points per scene for 0-2 catches per tier, and in the closed loop the
-  # pushes there did not undo the swaps (README, "Measured" (the analysis)).
+  # pushes there did not undo the swaps (docs/MEASUREMENTS.md, "Perception" (the analysis)).
   # a resolved pair's path and another trace closer than this touch [0.5..5]
   contact_widths: 1.5
   # the largest angle of such a touch that gets a point (0: contacts are off) [0..90]
@@ -166,7 +166,7 @@ divergence:
   density_radius_widths: 8.0
   # 4, not 3: with 3, most points of tiers 3 and 4 were clusters (the paper's robot pushed
   # far more often than it dilated), and the closed loop ended lower in the simulated cell,
-  # where a dilation's turn drags cables round (README, "Measured in the closed loop")
+  # where a dilation's turn drags cables round (docs/MEASUREMENTS.md, "The closed loop")
   # rho(d) at least this is a cluster (tau_c) [2..50]
   cluster_min_cables: 4
 
@@ -178,14 +178,14 @@ untraced:
   min_stretch_widths: 3.0
   # the skeleton runs into plugs and hubs here, not along a cable [0..50]
   hub_margin_widths: 3.0
-  # warn at this share of the cable untraced (README, "Measured": how the percent correct falls
+  # warn at this share of the cable untraced (docs/MEASUREMENTS.md, "Untraced cable": how the percent falls
   # with it) [0..1]
   warn_share: 0.05
 
 redraws:
   # The answer drawn again from copies of the image with a little seeded noise, keeping the
   # draw that leaves the least cable untraced: about 2-3 points more per tier for 5-6 times
-  # the time with 4 copies (README, "Redraws"). Off by default: the closed loop's steps would
+  # the time with 4 copies (docs/MEASUREMENTS.md, "Redraws"). Off by default: the closed loop's steps would
   # take that much longer.
   # noisy copies traced besides the image (0: off) [0..16]
   copies: 0
@@ -199,7 +199,7 @@ second_tries:
   # try is kept when the answer explains more of the picture with it (less untraced cable) and
   # has no fewer agreeing pairs. Off by default: it takes about as long as the tracing itself
   # (the issue allows the analysis half that), and it is not yet a gain everywhere (seed 0 +1
-  # point a tier, the foreign samples +0.8, the dark cables' tier 3 -4.7). Measured: README,
+  # point a tier, the foreign samples +0.8, the dark cables' tier 3 -4.7). Measured: docs/MEASUREMENTS.md,
   # "Second tries"
   # passes over the divergence points, until one keeps nothing (0: off) [0..10]
   passes: 0
@@ -225,8 +225,8 @@ second_tries:
 plans:
   # In the simulated cell a cable width is 4 mm (7.7 px at 1080p); the closed fingers are
   # 16 mm across a push, so a start 1 width from a cable puts a finger's edge on it. 2 widths
-  # (no contact at the start) was measured in the closed loop and ended no higher (README,
-  # "Measured in the closed loop")
+  # (no contact at the start) was measured in the closed loop and ended no higher (docs/MEASUREMENTS.md,
+  # "The closed loop")
   # d_safe: kept clear of every cable except at the divergence point [0.2..10]
   gripper_clearance_widths: 1.0
   # smallest Gaussian scale of the ridge (Frangi) filter on the distance map [0.2..5]

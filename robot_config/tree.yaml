@@ -4,13 +4,13 @@
 
 # T_max: an episode ends after this many steps (primitives) at the latest [1..100]
 max_steps: 10
-# an episode also ends when the traces explain the picture: at most this share of its cable on
-# no trace (app/perception/untraced.py) and no object hiding a cable, even where pairs are left
-# unresolved. Measured in the simulated cell, a step so explained was 91.8% correct on average
-# and the steps after acting from one about 81%: acting there re-draws the answer more often
-# than it mends it (README, "The closed loop"). 0 ends only on resolved pairs, as the paper
-# does [0..1]
-explained_max_untraced_share: 0.005
+# an episode may also end where the traces explain the picture: at most this share of its
+# cable on no trace (app/perception/untraced.py) and no object hiding a cable, even with pairs
+# left unresolved. 0 (the default, the paper's rule) ends only on resolved pairs or at T_max.
+# Measured in the simulated cell (README, "When to stop"): 0.005 ran a seventh of the
+# primitives for about the same final percent on scenes it was not picked on, lower on tiers
+# 1-2 and higher on tiers 3-4 [0..1]
+explained_max_untraced_share: 0.0
 # two primitives closer than this are at the same place [0.5..50]
 same_place_widths: 8.0
 # a primitive runs at most this often at the same place, and never again there once a run

@@ -118,7 +118,7 @@ def contrast_image(rgb: np.ndarray, cfg: SegmentationConfig) -> ContrastImage:
     colour = 0.0 if thin is None else thin.colour_share
     coloured_cables = thin is not None and colour >= cfg.min_colour_share
     # Dark cables on a coloured table: the network misses most of them. Light ones it finds,
-    # and there the clutter's colour helps it (measured: README, "Coloured cables").
+    # and there the clutter's colour helps it (measured: docs/MEASUREMENTS.md, "Coloured cables").
     dark_on_coloured = (
         thin is not None and thin.darker and table_share >= cfg.min_table_colour_share
     )

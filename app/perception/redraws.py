@@ -1,8 +1,8 @@
 """Redraws: the answer drawn again from copies of the image with a little noise, the best kept.
 
 The tracer's answer is a chaotic function of the pixels: a few grey levels of noise, a change
-no one can see, move its percent correct by about ten points per scene (README, "Measured in
-the closed loop"). So one answer is one draw from a spread. With ``redraws.copies`` K > 0 the
+no one can see, move its percent correct by about ten points per scene (docs/MEASUREMENTS.md,
+"The closed loop"). So one answer is one draw from a spread. With ``redraws.copies`` K > 0 the
 pipeline traces the image K more times, each from a copy with ``noise_grey_levels`` of seeded
 Gaussian noise added, and keeps the draw that leaves the least of the picture's cable on no
 trace (:mod:`app.perception.untraced`); on a tie the earliest, the image itself first.
@@ -11,7 +11,7 @@ Of what a result can tell about itself, the untraced share is the signal that fo
 percent correct across the draws of one scene (a draw that explains more of the picture's
 cable is more often right); the number of resolved pairs is not (across draws, more of them
 went with a lower percent: where two cables touch, both traces of one can swap onto the other
-and meet). Measured in the README, "Redraws".
+and meet). Measured in docs/MEASUREMENTS.md, "Redraws".
 
 Every copy's noise comes from ``seed`` and the copy's number: the same image and config give
 the same answer.

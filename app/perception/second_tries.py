@@ -24,8 +24,8 @@ another hub's connector or merely got lost, or lost where the trace had reached 
 
 The first kept try of a trace ends that trace's tries at the point; each pass looks again at
 the divergence points of the answer so far, until one keeps nothing (at most ``passes``; 0:
-no second tries, the shipped default: measured in the README, "Second tries", it takes about
-as long as the tracing and is not yet a gain on every kind of scene). It reads only the
+no second tries, the shipped default: measured in docs/MEASUREMENTS.md, "Second tries", it
+takes about as long as the tracing and is not yet a gain on every kind of scene). It reads only the
 image's cable mask and the traces, like everything else in perception.
 """
 

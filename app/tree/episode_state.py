@@ -140,7 +140,7 @@ class AttemptMemory:
     #: full pairings (every connector in a resolved pair) that perception found again, the
     #: same, after a primitive ran on them (at a contact of two resolved cables, the only
     #: points such a pairing leaves): a swap there should change once the cables move, though
-    #: measured it did not always (README, "Resolved pairs can be wrong")
+    #: measured it did not always (docs/MEASUREMENTS.md, "Resolved pairs can be wrong")
     confirmed: set[frozenset[frozenset[int]]] = field(default_factory=set)
     _last_signature: tuple | None = None
     _last_pairing: frozenset[frozenset[int]] | None = None

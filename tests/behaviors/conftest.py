@@ -2,9 +2,9 @@
 
 from tests.tree.conftest import (  # noqa: F401  (shared fixtures)
     cfg,
+    explained_cfg,
     kin,
     shallow_scene,
-    shipped_cfg,
     steep_scene,
     trace_cfg,
 )

@@ -127,22 +127,22 @@ def test_terminate_check(board, trace_cfg, steep_scene, shallow_scene):
 
 
 def test_terminate_check_ends_where_the_traces_explain_the_picture(
-    board, shipped_cfg, shallow_scene, steep_scene
+    board, explained_cfg, shallow_scene, steep_scene
 ):
     """The shallow scene's pairs are not resolved, but every stretch of its cable lies on a
-    trace: the shipped config ends there; with cable left untraced, or an object on a cable,
-    or the rule off, the tree acts."""
-    check = TerminateCheck(shipped_cfg.tree)
-    result = _perceived(board, shallow_scene, shipped_cfg)
+    trace: with the explained-picture end on, the episode ends there; with cable left
+    untraced, or an object on a cable, or the rule off (the shipped default), the tree acts."""
+    check = TerminateCheck(explained_cfg.tree)
+    result = _perceived(board, shallow_scene, explained_cfg)
     assert len(result.paired_connectors) < len(result.connectors)
-    assert result.untraced.share <= shipped_cfg.tree.explained_max_untraced_share
+    assert result.untraced.share <= explained_cfg.tree.explained_max_untraced_share
     check.tick_once()
     end = board.get(keys.END)
     assert check.status is Status.SUCCESS and end.reason is EndReason.EXPLAINED
     assert "not in a resolved pair" in end.message
     # Resolved pairs still end it as resolved.
     board.set(keys.END, None)
-    _perceived(board, steep_scene, shipped_cfg)
+    _perceived(board, steep_scene, explained_cfg)
     check.tick_once()
     assert board.get(keys.END).reason is EndReason.RESOLVED
 
@@ -153,13 +153,13 @@ def test_terminate_check_ends_where_the_traces_explain_the_picture(
         return board.get(keys.END) is None
 
     untraced = dataclasses.replace(result.untraced, share=0.03)
-    assert acts(shipped_cfg.tree, dataclasses.replace(result, untraced=untraced))
-    off = dataclasses.replace(shipped_cfg.tree, explained_max_untraced_share=0.0)
+    assert acts(explained_cfg.tree, dataclasses.replace(result, untraced=untraced))
+    off = dataclasses.replace(explained_cfg.tree, explained_max_untraced_share=0.0)
     assert acts(off, result)
-    hidden = _perceived(board, _with_box(shallow_scene), shipped_cfg)
+    hidden = _perceived(board, _with_box(shallow_scene), explained_cfg)
     assert any(o.occludes for o in hidden.objects)
-    assert hidden.untraced.share <= shipped_cfg.tree.explained_max_untraced_share
-    assert acts(shipped_cfg.tree, hidden)
+    assert hidden.untraced.share <= explained_cfg.tree.explained_max_untraced_share
+    assert acts(explained_cfg.tree, hidden)
 
 
 def _with_box(image):

@@ -100,7 +100,7 @@ def test_cables_that_differ_only_in_colour_stand_out_in_the_grey_image(cfg):
 def test_coloured_cables_are_traced_like_grey_ones(cfg, look):
     """Each look was 0% before the grey picture (the learned segmenter found no cable, and
     auto took its empty mask); now about as the same scenes in grey (three scenes: one scene
-    alone moves by tens of points with any change, see the README's "One push re-draws")."""
+    alone moves by tens of points with any change: docs/MEASUREMENTS.md, "One push re-draws")."""
     grey, coloured = [], []
     for seed in (53, 54, 55):
         scene = _grey_scene(1, seed)

@@ -53,17 +53,17 @@ def shallow_scene() -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
-def shipped_cfg() -> TraceConfig:
-    """The shipped config, as it is."""
-    return load_trace_config()
+def trace_cfg() -> TraceConfig:
+    """The shipped config: an episode ends on resolved pairs or at T_max."""
+    cfg = load_trace_config()
+    assert cfg.tree.explained_max_untraced_share == 0.0, "the tests here expect the paper's end"
+    return cfg
 
 
 @pytest.fixture(scope="session")
-def trace_cfg(shipped_cfg: TraceConfig) -> TraceConfig:
-    """The shipped config, but an episode ends only on resolved pairs (or T_max): the test
-    scenes' traces explain the whole picture, and the tests using this config are about what
-    the tree does when it acts (the explained-picture end has its own tests)."""
-    return with_tree(shipped_cfg, explained_max_untraced_share=0.0)
+def explained_cfg(trace_cfg: TraceConfig) -> TraceConfig:
+    """The shipped config with the explained-picture end on, at the share measured."""
+    return with_tree(trace_cfg, explained_max_untraced_share=0.005)
 
 
 def with_tree(config: TraceConfig, **changes) -> TraceConfig:

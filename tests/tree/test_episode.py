@@ -35,12 +35,12 @@ def test_an_ambiguous_scene_gets_a_push_at_its_divergence_point(
 
 
 def test_an_explained_scene_ends_at_once_though_its_pairs_are_unresolved(
-    shipped_cfg, fake, kin, shallow_scene
+    explained_cfg, fake, kin, shallow_scene
 ):
-    """With the shipped config, a picture whose cable all lies on traces ends the episode
-    before any motion, pairs resolved or not: acting there re-draws the answer."""
+    """With the explained-picture end on, a picture whose cable all lies on traces ends the
+    episode before any motion, pairs resolved or not."""
     fake.show(shallow_scene)
-    episode = run_episode(shipped_cfg, fake, kin)
+    episode = run_episode(explained_cfg, fake, kin)
     assert episode.end.reason is EndReason.EXPLAINED
     first = episode.steps[0]
     assert first.result.divergence_points
