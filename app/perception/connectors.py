@@ -177,7 +177,6 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
         xs, ys = component_pixels(comp, stats, i)
         if len(xs) < 0.5 * w * w or taken[ys, xs].any():
             continue  # too small, or the cable of a connector already found
-        pts = np.stack([xs, ys], axis=1).astype(np.float64)
         d = dist_out[ys, xs]
         if d.min() > band - 1.0 * w:
             continue  # only grazes the band
@@ -195,11 +194,19 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
                 continue
             tip = np.array([tx.mean(), ty.mean()])
             d_tip = float(dist_out[ty, tx].min())
-            around = np.hypot(pts[:, 0] - tip[0], pts[:, 1] - tip[1]) <= 3.0 * w
+            # Which way the cable runs from its tip: its pixels within 3 widths of the tip and
+            # 1.5 widths farther from the hub. The band ends at plug_gap_widths, so a tip
+            # deeper in it than 2.5 widths has none inside the band: those are read from the
+            # tip's own piece of the mask.
+            around = np.hypot(xs - tip[0], ys - tip[1]) <= 3.0 * w
             out_sel = around & (d >= d_tip + 1.5 * w)
-            if not out_sel.any():
+            if out_sel.any():
+                beyond = np.array([xs[out_sel].mean(), ys[out_sel].mean()])
+            else:
+                beyond = _cable_beyond_tip(seg.mask, dist_out, tip, d_tip + 1.5 * w, 3.0 * w)
+            if beyond is None:
                 continue
-            along = pts[out_sel].mean(axis=0) - tip
+            along = beyond - tip
             hub = _nearest_hub(seg, hubs, tip)
             outward = _outward_normal(seg, hubs[hub], tip)
             heading = math.atan2(along[1], along[0])
@@ -211,6 +218,31 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
                 continue  # no cable runs out from here: the bend of a cable near the hub
             found.append((hub, xy, heading, score, tip))
     return _merge_close(found, cfg.min_connector_spacing_widths * w)
+
+
+def _cable_beyond_tip(
+    mask: np.ndarray, dist_out: np.ndarray, tip: np.ndarray, min_dist: float, radius: float
+) -> np.ndarray | None:
+    """The mean of the cable pixels of ``mask`` within ``radius`` of ``tip`` (working
+    pixels) and at least ``min_dist`` from the hubs (``dist_out``), that lie in the mask's
+    connected piece holding the tip; None when there are none."""
+    h, w = mask.shape
+    r = int(math.ceil(radius))
+    x0, y0 = max(0, int(tip[0]) - r), max(0, int(tip[1]) - r)
+    x1, y1 = min(w, int(tip[0]) + r + 2), min(h, int(tip[1]) + r + 2)
+    window = (mask[y0:y1, x0:x1] > 0).astype(np.uint8)
+    _, pieces = cv2.connectedComponents(window, connectivity=8)
+    tx = min(max(int(round(tip[0])) - x0, 0), x1 - x0 - 1)
+    ty = min(max(int(round(tip[1])) - y0, 0), y1 - y0 - 1)
+    own = pieces[ty, tx]
+    if own == 0:
+        return None
+    ys, xs = np.nonzero(pieces == own)
+    xs, ys = xs + x0, ys + y0
+    sel = (np.hypot(xs - tip[0], ys - tip[1]) <= radius) & (dist_out[ys, xs] >= min_dist)
+    if not sel.any():
+        return None
+    return np.array([xs[sel].mean(), ys[sel].mean()], np.float64)
 
 
 def _plug_blobs(seg: CableMask, points: Sequence[np.ndarray], hub_labels: np.ndarray):

@@ -208,6 +208,36 @@ def test_a_cable_stopping_a_plug_and_more_short_of_its_hub_is_still_plugged_in(c
     assert len([cab for cab in result.cables if cab.resolved]) == 2
 
 
+def test_cables_stopping_three_widths_short_of_their_hubs_are_all_plugged_in(cfg):
+    """Every plug and the last 3 widths of every cable do not show (grey plugs on a light
+    table): no cable touches a hub. Each cable end, pointing at its hub from within the hub's
+    short-gap rule, is that hub's connector, at the hub's border where the true end is."""
+    w, h, u = 960, 540, 6.0
+    for gap in (2.8, 3.2, 3.6):
+        scene = _two_cables_between_hubs(w, h, u, seed=1)
+        gt = scene.ground_truth
+        rgb = scene.image.copy()
+        (_, _, lx1, _), (rx0, _, _, _) = sorted(gt["hubs"])
+        table = np.median(scene.image[20:60, w // 2 - 20 : w // 2 + 20], axis=(0, 1))
+        rng = np.random.default_rng(0)
+        for cable in gt["cables"]:
+            for x, y in (cable["path"][0], cable["path"][-1]):
+                rows = slice(round(y - 2.5 * u), round(y + 2.5 * u))
+                cols = (
+                    slice(round(lx1) + 1, round(lx1 + gap * u))
+                    if x < w / 2
+                    else slice(round(rx0 - gap * u), round(rx0) - 1)
+                )
+                noise = rng.normal(0.0, 2.0, rgb[rows, cols].shape[:2])[..., None]
+                rgb[rows, cols] = np.clip(table + noise, 0, 255).astype(np.uint8)
+        result = perceive(rgb, cfg)
+        assert len(result.hubs) == 2, gap
+        on_hubs = [c.hub is not None for c in result.connectors]
+        assert on_hubs == [True] * 4, (gap, result.connectors)
+        assert connectors_match(SceneGroundTruth.from_dict(gt, "gaps"), result), gap
+        assert len([cab for cab in result.cables if cab.resolved]) == 2, gap
+
+
 def _bezier(p0, p1, p2, p3, n: int = 200) -> np.ndarray:
     t = np.linspace(0.0, 1.0, n)[:, None]
     return (1 - t) ** 3 * p0 + 3 * (1 - t) ** 2 * t * p1 + 3 * (1 - t) * t**2 * p2 + t**3 * p3
