@@ -198,11 +198,8 @@ def _cables_ending_short_of_a_hub(seg, hubs, labels, dist_out, taken, cfg: HubCo
             # 1.5 widths farther from the hub. The band ends at plug_gap_widths, so a tip
             # deeper in it than 2.5 widths has none inside the band: those are read from the
             # tip's own piece of the mask.
-            around = np.hypot(xs - tip[0], ys - tip[1]) <= 3.0 * w
-            out_sel = around & (d >= d_tip + 1.5 * w)
-            if out_sel.any():
-                beyond = np.array([xs[out_sel].mean(), ys[out_sel].mean()])
-            else:
+            beyond = _mean_beyond(xs, ys, dist_out, tip, d_tip + 1.5 * w, 3.0 * w)
+            if beyond is None:
                 beyond = _cable_beyond_tip(seg.mask, dist_out, tip, d_tip + 1.5 * w, 3.0 * w)
             if beyond is None:
                 continue
@@ -238,7 +235,19 @@ def _cable_beyond_tip(
     if own == 0:
         return None
     ys, xs = np.nonzero(pieces == own)
-    xs, ys = xs + x0, ys + y0
+    return _mean_beyond(xs + x0, ys + y0, dist_out, tip, min_dist, radius)
+
+
+def _mean_beyond(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    dist_out: np.ndarray,
+    tip: np.ndarray,
+    min_dist: float,
+    radius: float,
+) -> np.ndarray | None:
+    """The mean of the pixels (``xs``, ``ys``) within ``radius`` of ``tip`` and at least
+    ``min_dist`` from the hubs (``dist_out``); None when there are none."""
     sel = (np.hypot(xs - tip[0], ys - tip[1]) <= radius) & (dist_out[ys, xs] >= min_dist)
     if not sel.any():
         return None

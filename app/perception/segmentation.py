@@ -107,8 +107,7 @@ def table_background(gray: np.ndarray, window_fraction: float = 1.0 / 12.0) -> n
     side = 7  # median window, in pixels of the small copy
     f = side / (window_fraction * max(h, w))
     # Bilinear, a sample every few pixels: the median then reads the table between the cables
-    # rather than an average that smears them in. (Written once as a third positional
-    # argument, INTER_AREA, which cv2.resize takes for its output array, not the method.)
+    # rather than an average that smears them in.
     small = cv2.resize(
         gray, (max(8, round(w * f)), max(8, round(h * f))), interpolation=cv2.INTER_LINEAR
     )

@@ -5,10 +5,9 @@ at ``TABLE_LEVEL`` and the cables at ``CABLE_LEVEL`` (:func:`tint_spec`), and th
 :func:`tint` colours it: near the cables and their plugs (the ground truth's cable mask, a
 pixel wider) the cable colour and the table colour mixed by each pixel's grey level between
 the two levels (the antialiased edge), everything else (table, shadows, hubs) in the table
-colour; each darker
-or lighter than them by as much as the render was (rims, shadows, hubs; the tube's
-highlight), so that shading, noise, blur and shadows stay as rendered. The ground truth is
-the grey scene's.
+colour; each darker or lighter than them by as much as the render was (rims, shadows, hubs;
+the tube's highlight), so that shading, noise, blur and shadows stay as rendered. The ground
+truth is the grey scene's.
 """
 
 from __future__ import annotations
