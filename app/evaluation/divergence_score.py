@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.metric import (
+    FULL_FRACTION,
     followed_length,
     match_tolerance_px,
     resample_polyline,
@@ -106,30 +107,59 @@ class Departure:
     trace_path: np.ndarray
 
 
+def _own_cable(gt: SceneGroundTruth, start: np.ndarray, r_start: float) -> tuple[int, bool] | None:
+    """The true cable whose end is nearest ``start`` (its index, and whether that is its
+    second end), or None when no end lies within ``r_start``."""
+    ends = [(k, rev) for k in range(len(gt.cables)) for rev in (False, True)]
+    dists = [
+        np.linalg.norm((gt.cables[k].path[-1] if rev else gt.cables[k].path[0]) - start)
+        for k, rev in ends
+    ]
+    i = int(np.argmin(dists)) if dists else -1
+    if i < 0 or dists[i] > r_start:
+        return None
+    return ends[i]
+
+
+def _followed(gt: SceneGroundTruth, trace_path: np.ndarray, r_start: float):
+    """For a trace starting at a true cable end: (that cable's index, its path as the trace
+    ran along it, its length, the length the trace followed); None for any other trace."""
+    if len(trace_path) < 2:
+        return None
+    own = _own_cable(gt, trace_path[0], r_start)
+    if own is None:
+        return None
+    k, rev = own
+    true_path = gt.cables[k].path[::-1] if rev else gt.cables[k].path
+    length = float(np.linalg.norm(np.diff(true_path, axis=0), axis=1).sum())
+    followed = followed_length(true_path, trace_path, gt.cable_width_px, gt.px_per_cm)
+    return k, true_path, length, followed
+
+
 def departures(gt: SceneGroundTruth, result: PerceptionResult) -> list[Departure]:
     """The first departure of every trace of ``result`` that starts at a true cable end (within
     the metric's start radius) and does not follow its cable to the end (98% of it)."""
     r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
     out: list[Departure] = []
     for trace in result.traces:
-        if len(trace.path) < 2:
+        found = _followed(gt, np.asarray(trace.path), r_start)
+        if found is None:
             continue
-        start = trace.path[0]
-        ends = [(k, rev) for k in range(len(gt.cables)) for rev in (False, True)]
-        dists = [
-            np.linalg.norm((gt.cables[k].path[-1] if rev else gt.cables[k].path[0]) - start)
-            for k, rev in ends
-        ]
-        i = int(np.argmin(dists)) if dists else -1
-        if i < 0 or dists[i] > r_start:
-            continue
-        k, rev = ends[i]
-        true_path = gt.cables[k].path[::-1] if rev else gt.cables[k].path
-        length = float(np.linalg.norm(np.diff(true_path, axis=0), axis=1).sum())
-        followed = followed_length(true_path, trace.path, gt.cable_width_px, gt.px_per_cm)
-        if followed < 0.98 * length:
+        k, true_path, length, followed = found
+        if followed < FULL_FRACTION * length:
             point = _point_at_length(true_path, followed)
             out.append(Departure(point, k, true_path, np.asarray(trace.path)))
+    return out
+
+
+def traces_followed(gt: SceneGroundTruth, result: PerceptionResult) -> list[bool]:
+    """For every trace of ``result``, in order: does it start at a true cable end and follow
+    that cable to the end (98% of it)?"""
+    r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
+    out = []
+    for trace in result.traces:
+        found = _followed(gt, np.asarray(trace.path), r_start)
+        out.append(found is not None and found[3] >= FULL_FRACTION * found[2])
     return out
 
 

@@ -5,9 +5,11 @@ project's own test-scene generator (app/scenes/synthetic.py), traces each with t
 perception pipeline (image only), scores it with the CONTRACTS.md §3 metric, and prints one
 table: percent correct (mean and standard deviation), scenes with every connector found (no
 missing, no invented one), cables fully correct, hallucinated paths, the resolved pairs that
-join the two ends of one true cable (app/evaluation/resolved_pairs.py), how well the divergence
-points mark where traces go wrong (app/evaluation/divergence_score.py; of the false points,
-those at a later switch of a trace already wrong), the places where traces go wrong by their
+join the two ends of one true cable (app/evaluation/resolved_pairs.py), the traces by how
+they ended (at a connector, back at their own hub, lost, in a loop, ...) with how many of each
+follow their own cable to the end, how well the divergence points mark where traces go wrong
+(app/evaluation/divergence_score.py; of the false points, those at a later switch of a trace
+already wrong), the places where traces go wrong by their
 crossing angle (app/evaluation/departure_angles.py), how many points got a motion plan, and
 time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
 to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or
@@ -38,7 +40,7 @@ from app.evaluation.departure_angles import (
     caught_angles,
     departure_angles,
 )
-from app.evaluation.divergence_score import departures, score_divergence
+from app.evaluation.divergence_score import departures, score_divergence, traces_followed
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.evaluation.resolved_pairs import resolved_pairs_right
@@ -73,6 +75,9 @@ class RowStats:
     # resolved pairs, and those of them that join the two ends of one true cable
     resolved_pairs: int = 0
     resolved_pairs_right: int = 0
+    # for each way a trace can end (its stop reason): [traces that follow their own cable to
+    # the end, all traces]
+    trace_ends: dict[str, list[int]] = field(default_factory=dict)
     crossings: list[int] = field(default_factory=list)
     departures: int = 0
     caught: int = 0
@@ -116,6 +121,10 @@ class RowStats:
         right, resolved = resolved_pairs_right(gt, result)
         self.resolved_pairs_right += right
         self.resolved_pairs += resolved
+        for trace, followed in zip(result.traces, traces_followed(gt, result), strict=True):
+            counts = self.trace_ends.setdefault(trace.stop.value, [0, 0])
+            counts[0] += int(followed)
+            counts[1] += 1
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
         found = departures(gt, result)
@@ -211,6 +220,12 @@ def _by_angle(caught: list[int], departures: list[int]) -> str:
     return ", ".join(f"{c}/{n}" for c, n in zip(caught, departures, strict=True))
 
 
+def _by_end(trace_ends: dict[str, list[int]]) -> str:
+    """``reason right/all`` for every way the traces ended, the commonest first."""
+    ordered = sorted(trace_ends.items(), key=lambda kv: (-kv[1][1], kv[0]))
+    return ", ".join(f"{k.replace('_', ' ')} {r}/{n}" for k, (r, n) in ordered) or "-"
+
+
 def _by_warning(r: RowStats) -> str:
     """Mean percent correct of the scenes the untraced-cable warning flags and of the others,
     with their counts."""
@@ -225,7 +240,8 @@ def _by_warning(r: RowStats) -> str:
 def _format_table(rows: list[RowStats]) -> str:
     head = (
         "| scenes | n | percent correct | connectors exact | cables fully correct | "
-        "hallucinated | resolved pairs right | crossings | departures caught | "
+        "hallucinated | resolved pairs right | traces that follow their cable, by how they "
+        "ended | crossings | departures caught | "
         "caught at the departure or its switch | false points/scene | "
         "false at a later switch | departures caught, by crossing angle ("
         + ", ".join(BIN_NAMES)
@@ -234,7 +250,7 @@ def _format_table(rows: list[RowStats]) -> str:
         "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copies | "
         "mean change per scene, noisy copies |"
     )
-    lines = [head, "|" + "---|" * 26]
+    lines = [head, "|" + "---|" * 27]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -243,6 +259,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"| {r.name} | {len(r.percents)} | {p.mean():.1f} ± {p.std():.1f} | "
             f"{r.connectors_exact}/{len(r.percents)} | {r.cables_full}/{r.cables} | "
             f"{r.hallucinated} | {r.resolved_pairs_right}/{r.resolved_pairs} | "
+            f"{_by_end(r.trace_ends)} | "
             f"{np.mean(r.crossings) if r.crossings else 0:.1f} | "
             f"{r.caught}/{r.departures} | {r.caught_at_switch}/{r.departures} | "
             f"{r.false_points / max(1, len(r.percents)):.2f} | "

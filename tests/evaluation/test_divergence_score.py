@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from app.evaluation.divergence_score import score_divergence, switch_points
+from app.evaluation.divergence_score import score_divergence, switch_points, traces_followed
 from app.evaluation.ground_truth import SceneGroundTruth
 from tests.evaluation.truth_docs import truth_of_paths
 
@@ -79,3 +79,19 @@ def test_a_point_where_a_trace_switched_at_a_shallow_angle_is_caught_at_the_swit
     # A point near neither is caught by neither.
     far = SimpleNamespace(traces=[trace], divergence_points=[SimpleNamespace(xy=(900.0, 60.0))])
     assert score_divergence(gt, far).caught_at_switch == 0
+
+
+def test_traces_follow_their_cable_only_from_a_true_end_and_to_its_end():
+    gt = _truth()
+    whole = np.array(_line(260.0), np.float64)
+    result = SimpleNamespace(
+        traces=[
+            SimpleNamespace(path=whole),  # cable 1, all of it
+            SimpleNamespace(path=whole[::-1].copy()),  # the same from its other end
+            SimpleNamespace(path=_switching_trace()),  # leaves cable 0 at x = 400
+            SimpleNamespace(path=whole[: len(whole) // 2]),  # stops halfway
+            SimpleNamespace(path=whole + [0.0, 100.0]),  # starts at no true end
+        ],
+        divergence_points=[],
+    )
+    assert traces_followed(gt, result) == [True, True, False, False, False]

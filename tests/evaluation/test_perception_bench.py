@@ -26,6 +26,14 @@ def test_bench_prints_one_row_per_tier_and_writes_json(tmp_path):
         assert sum(r["caught_angle_counts"]) == r["caught"]
         pairs = zip(r["caught_angle_counts"], r["departure_angle_counts"], strict=True)
         assert all(c <= n for c, n in pairs)
+        # Every trace ended one way; the traces that follow their cable and those that left it
+        # (the departures) are apart, and together no more than all.
+        ends = r["trace_ends"]
+        assert all(0 <= right <= n for right, n in ends.values())
+        assert sum(right for right, _ in ends.values()) + r["departures"] <= sum(
+            n for _, n in ends.values()
+        )
+    assert "traces that follow their cable, by how they ended" in table
 
 
 def test_bench_wild_style_and_a_missing_samples_folder(tmp_path):
