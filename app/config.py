@@ -200,6 +200,13 @@ class DivergenceConfig:
     """Divergence analysis and its classification (app/perception/divergence.py)."""
 
     overlap_widths: float = bounded(0.3, 5.0, "two traces closer than this overlap")
+    pair_agreement: float = bounded(
+        0.0,
+        1.0,
+        "two traces that end at each other's connectors are a resolved pair only when each "
+        "lies within overlap_widths of the other for at least this share of its length (0: "
+        "the ends alone, the paper's rule)",
+    )
     min_overlap_widths: float = bounded(
         0.0, 50.0, "an overlap shorter than this is a crossing, not a shared stretch"
     )

@@ -128,6 +128,13 @@ tracer:
 divergence:
   # two traces closer than this overlap [0.3..5]
   overlap_widths: 0.7
+  # Two traces that end at each other's connectors but ran different ways between them are
+  # not one cable traced twice: one of them left its cable and came back onto it. They are a
+  # resolved pair only when each lies within overlap_widths of the other for at least this
+  # share of its length; else both are reported on their own (each counts from its own end)
+  # and the analysis marks where they part. Measured: docs/MEASUREMENTS.md, "Perception"
+  # (pairs that ran different ways). 0: the ends alone, the paper's rule [0..1]
+  pair_agreement: 0.95
   # an overlap shorter than this is a crossing, not a shared stretch [0..50]
   min_overlap_widths: 3.0
   # divergence points closer than this are one [0..50]

@@ -1,9 +1,15 @@
 """Bi-directional tracing and reciprocal pairing (METHOD.md steps 4 and 5).
 
 Every connector starts a trace, so each cable is traced twice, once from each end. A pair of
-connectors (A, B) is resolved when the trace from A ends at B and the trace from B ends at A;
-it is then reported once, as one path from A to B: where the two traces agree (closer than
-``agree_px``) the path is their midline, elsewhere the trace from A. Every other trace is
+connectors (A, B) is resolved when the trace from A ends at B and the trace from B ends at A,
+and (with ``min_agreement`` above 0) the two traces ran over one line between them: each lies
+within ``agree_px`` of the other for at least that share of its length. Two traces that meet
+each other's connectors by different ways are not one cable traced twice: one of them left
+its cable and came back onto it (where two cables cross twice, a trace that goes straight on
+at both crossings runs along the other cable in between and ends at its own cable's far end).
+
+A resolved pair is reported once, as one path from A to B: where the two traces agree (closer
+than ``agree_px``) the path is their midline, elsewhere the trace from A. Every other trace is
 reported on its own, from its start connector, so that the part of it that is right still counts.
 """
 
@@ -85,10 +91,27 @@ def merge_pair_paths(a: np.ndarray, b: np.ndarray, agree_px: float) -> np.ndarra
     return np.concatenate([merged[: last_a + 1], rb[j[last_a] + 1 :]])
 
 
-def pair_traces(traces: Sequence[Trace], agree_px: float) -> list[CableResult]:
+def path_agreement(a: np.ndarray, b: np.ndarray, agree_px: float) -> float:
+    """The smaller of the shares of ``a``'s points within ``agree_px`` of ``b`` and of
+    ``b``'s within ``agree_px`` of ``a`` (paths as dense as traces are: a few pixels apart);
+    0 for an empty path."""
+    a = np.asarray(a, np.float64).reshape(-1, 2)
+    b = np.asarray(b, np.float64).reshape(-1, 2)
+    if len(a) == 0 or len(b) == 0:
+        return 0.0
+    near_a = cKDTree(b).query(a, distance_upper_bound=agree_px)[0] <= agree_px
+    near_b = cKDTree(a).query(b, distance_upper_bound=agree_px)[0] <= agree_px
+    return float(min(near_a.mean(), near_b.mean()))
+
+
+def pair_traces(
+    traces: Sequence[Trace], agree_px: float, min_agreement: float = 0.0
+) -> list[CableResult]:
     """Resolved pairs once (their two traces merged where closer than ``agree_px``), then every
     other trace from its start (in connector order). Only traces that stopped at a connector
-    pair up (one back at its own hub names that hub's connector, and went wrong)."""
+    pair up (one back at its own hub names that hub's connector, and went wrong), and with
+    ``min_agreement`` above 0 only two traces that ran over one line (:func:`path_agreement`
+    at least that)."""
     by_start = {t.start_connector: i for i, t in enumerate(traces)}
     pairs: list[tuple[int, ...]] = []
     used: set[int] = set()
@@ -99,7 +122,14 @@ def pair_traces(traces: Sequence[Trace], agree_px: float) -> list[CableResult]:
         both_at_connectors = (
             t.stop is StopReason.CONNECTOR and traces[j].stop is StopReason.CONNECTOR
         )
-        if both_at_connectors and traces[j].end_connector == t.start_connector:
+        if (
+            both_at_connectors
+            and traces[j].end_connector == t.start_connector
+            and (
+                min_agreement <= 0.0
+                or path_agreement(t.path, traces[j].path, agree_px) >= min_agreement
+            )
+        ):
             pairs.append((i, j))
             used.update((i, j))
     singles = [(i,) for i in range(len(traces)) if i not in used]

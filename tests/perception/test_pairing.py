@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.perception.pairing import merge_pair_paths, pair_traces
+from app.evaluation.ground_truth import SceneGroundTruth
+from app.evaluation.metric import score_scene
+from app.perception.pairing import merge_pair_paths, pair_traces, path_agreement
+from app.perception.pipeline import perceive
 from app.perception.types import StopReason, Trace
+from app.scenes.synthetic import tier_spec
+from app.scenes.tint import render_look
 
 AGREE = 4.0
 
@@ -87,3 +92,54 @@ def test_a_pair_that_disagrees_keeps_the_first_trace_where_they_differ():
     merged = merge_pair_paths(a, b, agree_px=4.0)
     assert np.allclose(merged[:, 1], 0.0)
     assert np.array_equal(merged[-1], b[0])
+
+
+def _line_trace(start: int, end: int, path: np.ndarray) -> Trace:
+    return Trace(start_connector=start, path=path, stop=StopReason.CONNECTOR, end_connector=end)
+
+
+def test_traces_that_meet_by_different_ways_are_not_a_pair():
+    """Both end at each other's connectors; the second runs 30 px off the first's line for a
+    third of the way (it left the cable and came back onto it)."""
+    a = np.stack([np.arange(0.0, 300.0, 5.0), np.zeros(60)], axis=1)
+    b = a[::-1].copy()
+    assert path_agreement(a, b, 4.0) == 1.0
+    both = pair_traces([_line_trace(0, 1, a), _line_trace(1, 0, b)], 4.0, min_agreement=0.95)
+    assert [(c.connectors, c.resolved) for c in both] == [((0, 1), True)]
+    b[20:40, 1] += 30.0
+    assert abs(path_agreement(a, b, 4.0) - 40 / 60) < 1e-9
+    apart = pair_traces([_line_trace(0, 1, a), _line_trace(1, 0, b)], 4.0, min_agreement=0.95)
+    # Both reported on their own, each from its own connector.
+    assert [(c.connectors, c.resolved) for c in apart] == [((0, 1), False), ((1, 0), False)]
+    assert np.array_equal(apart[1].path, b)
+    # The ends alone (the paper's rule) pair them.
+    ends_only = pair_traces([_line_trace(0, 1, a), _line_trace(1, 0, b)], 4.0)
+    assert [c.resolved for c in ends_only] == [True]
+
+
+def test_path_agreement_of_an_empty_path_is_zero():
+    a = np.stack([np.arange(0.0, 50.0, 5.0), np.zeros(10)], axis=1)
+    assert path_agreement(a, np.zeros((0, 2)), 4.0) == 0.0
+
+
+def test_a_resolved_pair_of_the_pipeline_is_two_traces_on_one_line(cfg):
+    """On generated tier-2 scenes (960x540) where two traces meet each other's connectors by
+    different ways: the pipeline resolves no such pair, and reporting the two traces on their
+    own scores no less than the pair would (each counts from its own end)."""
+    need = cfg.divergence.pair_agreement
+    assert need > 0.0
+    fewer = 0
+    for seed in (0, 1, 4):
+        image, truth = render_look(tier_spec(2, 960, 540), seed, None)
+        gt = SceneGroundTruth.from_dict(truth)
+        result = perceive(image, cfg)
+        agree_px = cfg.divergence.overlap_widths * result.cable_width_px
+        for cable in result.cables:
+            if cable.resolved:
+                a, b = (result.traces[i].path for i in cable.traces)
+                assert path_agreement(a, b, agree_px) >= need
+        ends_only = pair_traces(result.traces, agree_px)
+        fewer += sum(c.resolved for c in ends_only) - sum(c.resolved for c in result.cables)
+        score = score_scene(gt, [c.path for c in result.cables]).percent_correct
+        assert score >= score_scene(gt, [c.path for c in ends_only]).percent_correct - 1e-9
+    assert fewer >= 1  # the rule did part traces that the ends alone would pair
