@@ -108,17 +108,26 @@ def test_the_pipeline_traces_a_cluttered_scene_better_with_the_default_segmenter
     from app.evaluation.ground_truth import SceneGroundTruth
     from app.evaluation.metric import score_scene
 
-    scene = render_scene(tier_spec(1, 1280, 720, backdrop="cluttered"), SEEDS[2])
-    gt = SceneGroundTruth.from_dict(scene.ground_truth)
+    # One scene's score is one draw of the tracer's choices at its crossings (a mask a few
+    # pixels different can flip one), so the segmenters are compared over the four scenes.
+    scenes = [render_scene(tier_spec(1, 1280, 720, backdrop="cluttered"), s) for s in SEEDS]
     # The segmenter's own effect, with the tracer alone (no junction guide) ...
     alone = replace(cfg, tracer=replace(cfg.tracer, junction_guide_weight=0.0))
     # ... and with the default tracer (the junction guide on), which also rescues traces on
-    # the classical mask: no worse by more than one decision at one crossing of this scene.
+    # the classical mask: no worse on average by more than one decision at one crossing.
     for base, slack in ((alone, 0.0), (cfg, 5.0)):
         pct = {}
         for name in ("classical", cfg.segmentation.segmenter):
-            result = perceive(scene.image, base.with_segmentation(segmenter=name))
-            pct[name] = score_scene(gt, [c.path for c in result.cables]).percent_correct
+            seg_cfg = base.with_segmentation(segmenter=name)
+            pct[name] = np.mean(
+                [
+                    score_scene(
+                        SceneGroundTruth.from_dict(scene.ground_truth),
+                        [c.path for c in perceive(scene.image, seg_cfg).cables],
+                    ).percent_correct
+                    for scene in scenes
+                ]
+            )
         assert pct[cfg.segmentation.segmenter] >= pct["classical"] - slack, (slack, pct)
 
 
