@@ -121,7 +121,9 @@ def _own_cable(gt: SceneGroundTruth, start: np.ndarray, r_start: float) -> tuple
     return ends[i]
 
 
-def _followed(gt: SceneGroundTruth, trace_path: np.ndarray, r_start: float):
+def _followed(
+    gt: SceneGroundTruth, trace_path: np.ndarray, r_start: float
+) -> tuple[int, np.ndarray, float, float] | None:
     """For a trace starting at a true cable end: (that cable's index, its path as the trace
     ran along it, its length, the length the trace followed); None for any other trace."""
     if len(trace_path) < 2:

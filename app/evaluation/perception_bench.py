@@ -9,11 +9,11 @@ join the two ends of one true cable (app/evaluation/resolved_pairs.py), the trac
 they ended (at a connector, back at their own hub, lost, in a loop, ...) with how many of each
 follow their own cable to the end, how well the divergence points mark where traces go wrong
 (app/evaluation/divergence_score.py; of the false points, those at a later switch of a trace
-already wrong), the places where traces go wrong by their
-crossing angle (app/evaluation/departure_angles.py), how many points got a motion plan, and
-time per cable by stage, with the share the analysis (pairing, divergence points, plans) adds
-to part 1 (segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or
-wild cables (tight hairpins and teardrops). Optional ``samples_dir`` adds a row for a folder
+already wrong), the places where traces go wrong by their crossing angle
+(app/evaluation/departure_angles.py), how many points got a motion plan, and time per cable
+by stage, with the share the analysis (pairing, divergence points, plans) adds to part 1
+(segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or wild
+cables (tight hairpins and teardrops). Optional ``samples_dir`` adds a row for a folder
 of foreign scenes (image + JSON pairs). With a noise check, every scene is traced again from
 one or more copies with a little Gaussian noise added (a change a person would not see), and
 the row gains the copies' mean percent correct and the mean change from the scene's own
