@@ -138,31 +138,38 @@ def _followed(
     return k, true_path, length, followed
 
 
+def follow_outcomes(
+    gt: SceneGroundTruth, result: PerceptionResult
+) -> tuple[list[bool], list[Departure]]:
+    """One pass over the traces of ``result``: for every trace, in order, whether it starts at
+    a true cable end (within the metric's start radius) and follows that cable to the end (98%
+    of it); and the first departure of every trace that starts at a true end and does not."""
+    r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
+    followed_flags: list[bool] = []
+    out: list[Departure] = []
+    for trace in result.traces:
+        path = np.asarray(trace.path)
+        found = _followed(gt, path, r_start)
+        if found is None:
+            followed_flags.append(False)
+            continue
+        k, true_path, length, followed = found
+        followed_flags.append(followed >= FULL_FRACTION * length)
+        if not followed_flags[-1]:
+            out.append(Departure(_point_at_length(true_path, followed), k, true_path, path))
+    return followed_flags, out
+
+
 def departures(gt: SceneGroundTruth, result: PerceptionResult) -> list[Departure]:
     """The first departure of every trace of ``result`` that starts at a true cable end (within
     the metric's start radius) and does not follow its cable to the end (98% of it)."""
-    r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
-    out: list[Departure] = []
-    for trace in result.traces:
-        found = _followed(gt, np.asarray(trace.path), r_start)
-        if found is None:
-            continue
-        k, true_path, length, followed = found
-        if followed < FULL_FRACTION * length:
-            point = _point_at_length(true_path, followed)
-            out.append(Departure(point, k, true_path, np.asarray(trace.path)))
-    return out
+    return follow_outcomes(gt, result)[1]
 
 
 def traces_followed(gt: SceneGroundTruth, result: PerceptionResult) -> list[bool]:
     """For every trace of ``result``, in order: does it start at a true cable end and follow
     that cable to the end (98% of it)?"""
-    r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
-    out = []
-    for trace in result.traces:
-        found = _followed(gt, np.asarray(trace.path), r_start)
-        out.append(found is not None and found[3] >= FULL_FRACTION * found[2])
-    return out
+    return follow_outcomes(gt, result)[0]
 
 
 def score_divergence(

@@ -40,7 +40,7 @@ from app.evaluation.departure_angles import (
     caught_angles,
     departure_angles,
 )
-from app.evaluation.divergence_score import departures, score_divergence, traces_followed
+from app.evaluation.divergence_score import follow_outcomes, score_divergence
 from app.evaluation.ground_truth import SceneGroundTruth, load_ground_truth
 from app.evaluation.metric import score_scene, start_radius_px
 from app.evaluation.resolved_pairs import resolved_pairs_right
@@ -121,13 +121,13 @@ class RowStats:
         right, resolved = resolved_pairs_right(gt, result)
         self.resolved_pairs_right += right
         self.resolved_pairs += resolved
-        for trace, followed in zip(result.traces, traces_followed(gt, result), strict=True):
+        followed_flags, found = follow_outcomes(gt, result)
+        for trace, followed in zip(result.traces, followed_flags, strict=True):
             counts = self.trace_ends.setdefault(trace.stop.value, [0, 0])
             counts[0] += int(followed)
             counts[1] += 1
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
-        found = departures(gt, result)
         div = score_divergence(gt, result, found)
         self.departures += div.departures
         self.caught += div.caught

@@ -196,8 +196,11 @@ def _perceive_once(
 
     # Analysis (METHOD.md steps 5-8): pairs, divergence points, and a plan for each point.
     agree_px = cfg.divergence.overlap_widths * seg.cable_width_px
-    pair_agreement = cfg.divergence.pair_agreement
-    cables = one_way_cables(traces) if one_way else pair_traces(traces, agree_px, pair_agreement)
+
+    def paired(answer: Sequence[Trace]) -> list[CableResult]:
+        return pair_traces(answer, agree_px, cfg.divergence.pair_agreement)
+
+    cables = one_way_cables(traces) if one_way else paired(traces)
     t4 = time.perf_counter()
     # The cable no trace covers: a measure of the answer, and where divergence points move to.
     untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
@@ -213,13 +216,13 @@ def _perceive_once(
     if not one_way and divergence and tracer is not None and cfg.second_tries.passes > 0:
 
         def consistency_of(answer: Sequence[Trace]) -> Consistency:
-            pairs = pair_traces(answer, agree_px, pair_agreement)
+            pairs = paired(answer)
             agreeing = agreeing_pairs(pairs, answer, agree_px, cfg.second_tries.pair_agreement)
             share = find_untraced_cable(seg, answer, hubs, connectors, cfg.untraced).share
             return Consistency(agreeing, share)
 
         def points_of(answer: Sequence[Trace]):
-            again = pair_traces(answer, agree_px, pair_agreement)
+            again = paired(answer)
             bare = find_untraced_cable(seg, answer, hubs, connectors, cfg.untraced).stretches
             found = find_divergence_points(answer, again, seg.cable_width_px, cfg.divergence, bare)
             return [(d.xy, d.traces) for d in found]
@@ -229,7 +232,7 @@ def _perceive_once(
             tracer, seg, connectors, traces, first, points_of, consistency_of, cfg.second_tries
         )
         if tries:
-            cables = pair_traces(traces, agree_px, pair_agreement)
+            cables = paired(traces)
             untraced = find_untraced_cable(seg, traces, hubs, connectors, cfg.untraced)
             divergence = find_divergence_points(
                 traces, cables, seg.cable_width_px, cfg.divergence, untraced.stretches

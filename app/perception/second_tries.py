@@ -37,10 +37,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from app.config import SecondTryConfig
-from app.perception.pairing import CableResult
+from app.perception.pairing import CableResult, path_agreement
 from app.perception.segmentation import CableMask
 from app.perception.tracer import CableTracer
 from app.perception.types import Connector, StopReason, Trace
@@ -81,9 +80,7 @@ def agreeing_pairs(
         a, b = (np.asarray(traces[i].path, np.float64) for i in cable.traces)
         if len(a) < 2 or len(b) < 2:
             continue
-        near_a = (cKDTree(b).query(a)[0] <= tol_px).mean()
-        near_b = (cKDTree(a).query(b)[0] <= tol_px).mean()
-        n += int(min(near_a, near_b) >= share)
+        n += int(path_agreement(a, b, tol_px) >= share)
     return n
 
 
