@@ -24,9 +24,12 @@ pybullet's position motors, so the arms push cables and carry objects through co
   without physics: a moving arm is set to its trajectory's target, the rest stays where it
   rests, and the clock goes on (:attr:`PybulletBackend.skipped_s` adds the time up). A
   physics step would have left the resting cables as they are; this one costs nothing. The
-  grippers open and close so too, at the finger speed. Near anything and with an object in
-  hand every step is simulated; anything added to the world (a dropped object) needs the rest
-  check again.
+  grippers open and close so too, at the finger speed. A foreground object held between a
+  gripper's fingers counts as the robot's: its box keeps the same clearance, and it moves
+  with the fingers (as the grip's friction carries it), so a carry high above the cables
+  passes so too. Near anything, and with a gripper closed on anything else, every step is
+  simulated; anything added to the world (a dropped object) or let go needs the rest check
+  again.
 - :meth:`PybulletBackend.cancel` holds the measured pose. Nothing moves but in
   :meth:`PybulletBackend.step` (and in the blocking :meth:`PybulletBackend.set_gripper`),
   which advances the physics on the world's clock (:meth:`PybulletBackend.now_s`).
@@ -154,6 +157,8 @@ class PybulletBackend(RobotBackend):
                 raise BackendError(f"pybullet backend: the robot has no joint {missing[0]}")
             self._arm_idx[arm] = [names[n] for n in wanted]
             self._finger_idx[arm] = [names[n] for n in fingers]
+        # the link the fingers slide on (their joints' parent): a held object moves with it
+        self._hand_link = {arm: self._parent_link(self._finger_idx[arm][0]) for arm in ARMS}
         self._arm_force = {arm: [self._max_force(j) for j in self._arm_idx[arm]] for arm in ARMS}
         self._finger_force = [self._max_force(j) for j in self._finger_idx["left"]]
         rob = world.cell.robot
@@ -167,10 +172,14 @@ class PybulletBackend(RobotBackend):
         self._rest_motion_m = sim.rest_motion_m
         self._rest_window_steps = max(1, round(sim.rest_window_s / self._dt))
         # the rest check's window: (world revision after its latest step, the movable bodies'
-        # centres at its start, its steps); and the world revision at which it last found rest
-        self._rest_window: tuple[int, np.ndarray, int] | None = None
+        # centres at its start, its steps, the held objects it leaves out); and the world
+        # revision at which it last found rest
+        self._rest_window: tuple[int, np.ndarray, int, tuple[int, ...]] | None = None
         self._rest_revision = -1
         self._gripping: set[str] = set()
+        # the foreground object each gripping arm holds between its fingers (none for a grip
+        # on anything else: a cable, nothing)
+        self._held: dict[str, int] = {}
         #: simulated seconds that passed without physics (:meth:`_free_space`), for benchmarks
         self.skipped_s = 0.0
         self._active: tuple[JointTrajectory, ...] | None = None
@@ -196,6 +205,9 @@ class PybulletBackend(RobotBackend):
 
     def _max_force(self, joint: int) -> float:
         return float(p.getJointInfo(self._body, joint, physicsClientId=self._client)[10])
+
+    def _parent_link(self, joint: int) -> int:
+        return int(p.getJointInfo(self._body, joint, physicsClientId=self._client)[16])
 
     def _states(self, indices: list[int]) -> tuple[np.ndarray, np.ndarray]:
         states = p.getJointStates(self._body, indices, physicsClientId=self._client)
@@ -225,6 +237,8 @@ class PybulletBackend(RobotBackend):
 
     def _drive_fingers(self, arm: str, opening_m: float) -> None:
         self._gripping.discard(arm)
+        if self._held.pop(arm, None) is not None:
+            self._rest_revision = -1  # what it lets go of falls and settles under physics
         for j, force in zip(self._finger_idx[arm], self._finger_force, strict=True):
             p.setJointMotorControl2(
                 self._body,
@@ -254,6 +268,58 @@ class PybulletBackend(RobotBackend):
                 force=self.grip_force_n,
                 physicsClientId=self._client,
             )
+        held = self._object_between_fingers(arm)
+        if held is not None:
+            self._held[arm] = held
+
+    def _object_between_fingers(self, arm: str) -> int | None:
+        """The one foreground object both of ``arm``'s fingers touch, or None."""
+        objects = {o.body for o in self.world.objects}
+        touched = [
+            {
+                c[2]
+                for c in p.getContactPoints(
+                    bodyA=self._body, linkIndexA=j, physicsClientId=self._client
+                )
+            }
+            for j in self._finger_idx[arm]
+        ]
+        both = touched[0] & touched[1] & objects
+        return next(iter(both)) if len(both) == 1 else None
+
+    def _hand_state(self, arm: str) -> tuple:
+        """pybullet's state of ``arm``'s hand link, from the joints as they are now: [4] and
+        [5] its frame's world position and orientation, [6] and [7] its linear and angular
+        velocity."""
+        return p.getLinkState(
+            self._body,
+            self._hand_link[arm],
+            computeLinkVelocity=True,
+            computeForwardKinematics=True,
+            physicsClientId=self._client,
+        )
+
+    def _held_in_hand(self) -> dict[int, tuple[str, tuple, tuple]]:
+        """Each held object's pose in its hand's frame: {body: (arm, position, orientation)}."""
+        out = {}
+        for arm, body in self._held.items():
+            hand = self._hand_state(arm)
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self._client)
+            out[body] = (arm, *p.multiplyTransforms(*p.invertTransform(hand[4], hand[5]), pos, orn))
+        return out
+
+    def _carry(self, in_hand: Mapping[int, tuple[str, tuple, tuple]]) -> None:
+        """Put each held object where its hand has moved it (poses from :meth:`_held_in_hand`,
+        taken before the hand moved), with the hand's velocity at that point: in free space a
+        held object moves with the fingers that hold it, as the grip's friction would carry it."""
+        c = self._client
+        for body, (arm, rel_pos, rel_orn) in in_hand.items():
+            state = self._hand_state(arm)
+            pos, orn = p.multiplyTransforms(state[4], state[5], rel_pos, rel_orn)
+            arm_r = np.subtract(pos, state[4])
+            linear = np.asarray(state[6]) + np.cross(state[7], arm_r)
+            p.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=c)
+            p.resetBaseVelocity(body, linear.tolist(), list(state[7]), physicsClientId=c)
 
     def _check_open(self) -> None:
         if self._closed:
@@ -336,37 +402,40 @@ class PybulletBackend(RobotBackend):
 
     def _free_space(self) -> bool:
         """Whether the next step may pass without physics: the cables and objects were found
-        at rest (:meth:`_note_rest`) and nothing has changed since, no gripper holds
-        anything, and no moving robot link comes within ``free_space_clearance_m`` of another
-        body (their bounding boxes: cables, objects, the table, hubs), so that nothing can
-        touch. A clearance of 0 turns it off."""
-        if self.free_space_clearance_m <= 0.0 or self._gripping:
+        at rest (:meth:`_note_rest`) and nothing has changed since, no moving robot link comes
+        within ``free_space_clearance_m`` of another body (their bounding boxes: cables,
+        objects, the table, hubs), so that nothing can touch, and every closed gripper holds
+        one foreground object (:meth:`_grip`), which counts as the robot's, moves with the
+        fingers and keeps as clear. A clearance of 0 turns it off."""
+        if self.free_space_clearance_m <= 0.0 or any(a not in self._held for a in self._gripping):
             return False
         if self._rest_revision != self.world.revision:
             return False
-        return self.world.robot_clear(self.free_space_clearance_m)
+        return self.world.robot_clear(self.free_space_clearance_m, tuple(self._held.values()))
 
     def _note_rest(self) -> None:
         """After a physics step with the robot clear of everything: count it into
         the current window of ``rest_window_s``; at the window's end, the world is at rest if
         no cable link or object centre moved ``rest_motion_m`` over it (it jitters by far
-        less; something pushed, sliding or falling moves more). A step with the robot near
-        them, or a change from outside, starts the window again."""
+        less; something pushed, sliding or falling moves more). An object in a gripper moves
+        with the robot and is left out. A step with the robot near them, a change from
+        outside, or an object taken or let go, starts the window again."""
         if self.free_space_clearance_m <= 0.0:
             return
         world = self.world
-        if not world.robot_clear(self.free_space_clearance_m):
+        carried = tuple(self._held.values())
+        if not world.robot_clear(self.free_space_clearance_m, carried):
             self._rest_window = None
             return
         window = self._rest_window
-        if window is None or world.revision != window[0] + 1:  # new, or changed from outside
-            self._rest_window = (world.revision, world.movable_positions(), 0)
+        if window is None or world.revision != window[0] + 1 or window[3] != carried:
+            self._rest_window = (world.revision, world.movable_positions(carried), 0, carried)
             return
-        _, positions, steps = window
+        _, positions, steps, _ = window
         if steps + 1 < self._rest_window_steps:
-            self._rest_window = (world.revision, positions, steps + 1)
+            self._rest_window = (world.revision, positions, steps + 1, carried)
             return
-        moved = np.linalg.norm(world.movable_positions() - positions, axis=1)
+        moved = np.linalg.norm(world.movable_positions(carried) - positions, axis=1)
         if len(moved) == 0 or float(moved.max()) < self._rest_motion_m:
             self._rest_revision = world.revision
         self._rest_window = None
@@ -378,11 +447,12 @@ class PybulletBackend(RobotBackend):
         ``finger_targets``: the openings of the grippers a gripper command is moving.
 
         In free space (:meth:`_free_space`) the step passes without physics: the moving arms
-        are set to their targets, the fingers of ``finger_targets`` a step of the finger speed
-        nearer theirs, the rest of the world stays as it is (as a step would leave it), and the
-        clock goes on."""
+        are set to their targets, the objects they hold moved with their fingers, the fingers
+        of ``finger_targets`` a step of the finger speed nearer theirs, the rest of the world
+        stays as it is (as a step would leave it), and the clock goes on."""
         active = self._active
         skip = self._free_space()
+        in_hand = self._held_in_hand() if skip and self._held else {}
         if active is not None:
             t_next = self.now_s() + self._dt - self._started_at
             for traj in active:
@@ -394,6 +464,7 @@ class PybulletBackend(RobotBackend):
                             self._body, j, float(v), float(w), physicsClientId=self._client
                         )
         if skip:
+            self._carry(in_hand)
             self._move_fingers_freely(finger_targets or {})
             self.world.advance_clock(self._dt)
             self.skipped_s += self._dt

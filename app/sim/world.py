@@ -19,6 +19,7 @@ chains' joint points (:meth:`SimWorld.cable_points`).
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -604,27 +605,32 @@ class SimWorld:
         """The bodies the physics moves, but the robot: cable links and foreground objects."""
         return [b for cab in self.cables for b in cab.links] + [o.body for o in self.objects]
 
-    def movable_positions(self) -> np.ndarray:
-        """(n, 3) centres of the cable links and foreground objects, in a fixed order."""
+    def movable_positions(self, leaving_out: Sequence[int] = ()) -> np.ndarray:
+        """(n, 3) centres of the cable links and foreground objects, in a fixed order, but the
+        bodies ``leaving_out`` (objects the robot holds)."""
         c = self.client
-        bodies = self._movable_bodies()
+        bodies = [b for b in self._movable_bodies() if b not in leaving_out]
         return np.array(
             [p.getBasePositionAndOrientation(b, physicsClientId=c)[0] for b in bodies]
         ).reshape(-1, 3)
 
-    def robot_clear(self, clearance_m: float) -> bool:
+    def robot_clear(self, clearance_m: float, carried: Sequence[int] = ()) -> bool:
         """Whether no moving robot link's bounding box, grown by ``clearance_m``, overlaps any
         other body's (pybullet's broadphase boxes: cables, objects, the table, hubs, anything
-        added); True without a robot. The fixed base is left out: it stands where it stands."""
+        added); True without a robot. The fixed base is left out: it stands where it stands.
+        The bodies ``carried`` (objects in the robot's hand) count as the robot's: their boxes
+        too must keep clear of everything but the robot and each other."""
         if self.robot is None:
             return True
         c, body = self.client, self.robot
-        for k in self._moving_robot_links():
-            lo, hi = p.getAABB(body, k, physicsClientId=c)
+        own = {body, *carried}
+        parts = [(body, k) for k in self._moving_robot_links()] + [(b, -1) for b in carried]
+        for part, link in parts:
+            lo, hi = p.getAABB(part, link, physicsClientId=c)
             hits = p.getOverlappingObjects(
                 [v - clearance_m for v in lo], [v + clearance_m for v in hi], physicsClientId=c
             )
-            if hits and any(b != body for b, _ in hits):
+            if hits and any(b not in own for b, _ in hits):
                 return False
         return True
 

@@ -15,7 +15,10 @@ from app.robot.robot_config import RobotConfig
 from app.robot.trajectory import JointTrajectory, plan_joint_move, plan_line_move
 from app.sim.camera import Camera, load_camera_config
 from app.sim.cell_config import CellConfig, load_cell_config
+from app.sim.pybullet_quiet import p
 from app.sim.world import Hub, ObjectSpec, SimWorld
+from skills.pick_and_place import PickAndPlace
+from skills.sequence import GripperCommand
 
 
 @pytest.fixture(scope="module")
@@ -130,3 +133,68 @@ def test_a_gripper_opens_in_free_space_at_the_finger_speed(
     assert sim.skipped_s - skipped == pytest.approx(took)
     assert took == pytest.approx(0.02 / sim.finger_speed_m_s, abs=0.02)
     assert sim.gripper_state()["right"] == pytest.approx(0.02, abs=sim.gripper_tolerance_m)
+
+
+def _hand_frame_pose(sim: PybulletBackend, world: SimWorld, arm: str, body: int) -> np.ndarray:
+    """Where ``body`` lies in the frame of ``arm``'s hand: (x, y, z, qx, qy, qz, qw)."""
+    c = world.client
+    hand = p.getJointInfo(world.robot, sim._finger_idx[arm][0], physicsClientId=c)[16]
+    state = p.getLinkState(world.robot, hand, computeForwardKinematics=True, physicsClientId=c)
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=c)
+    rel = p.multiplyTransforms(*p.invertTransform(state[4], state[5]), pos, orn)
+    return np.array([*rel[0], *rel[1]])
+
+
+def test_a_box_carried_high_above_the_cable_passes_without_physics_in_the_fingers(
+    sim: PybulletBackend, world: SimWorld, kin: YumiKinematics, cfg: RobotConfig, cell: CellConfig
+) -> None:
+    """Pick and place of a box beside the cable, step by step: the carry high above the
+    cable passes almost all without physics, the box staying where the fingers hold it and
+    the cable where it lies; let go, the box falls under physics and lies on the table at
+    the drop point."""
+    height = 0.025
+    box = world.drop_object(
+        ObjectSpec("box", 0.28, -0.15, 0.3, (0.04, 0.03), height, (0.8, 0.5, 0.5))
+    )
+    world.settle()
+    start, _ = world.object_pose(box)
+    drop = np.array([0.22, -0.35])
+    plan = PickAndPlace(kin, cfg).plan(start[:2], 0.3 + np.pi / 2, height, drop, arm="right")
+    assert plan.ok, plan.outcome.message
+    carry = plan.steps[5]
+    assert isinstance(carry, JointTrajectory) and not carry.contact
+    for step in plan.steps[:5]:
+        if isinstance(step, GripperCommand):
+            assert sim.set_gripper(step.arm, step.opening_m).ok
+        else:
+            assert sim.execute(step).ok
+    in_hand = _hand_frame_pose(sim, world, "right", box.body)
+    cable = world.cable_points(0)
+    skipped = sim.skipped_s
+    assert sim.execute(carry).ok
+    assert sim.skipped_s - skipped > 0.8 * carry.duration_s
+    np.testing.assert_allclose(_hand_frame_pose(sim, world, "right", box.body), in_hand, atol=1e-4)
+    assert np.linalg.norm(world.cable_points(0) - cable, axis=1).max() < 5e-4
+    for step in plan.steps[6:]:
+        if isinstance(step, GripperCommand):
+            assert sim.set_gripper(step.arm, step.opening_m).ok
+        else:
+            assert sim.execute(step).ok
+    sim.step(0.5)
+    final, _ = world.object_pose(box)
+    assert np.linalg.norm(final[:2] - drop) < 0.01, final
+    assert final[2] == pytest.approx(cell.table.surface_z_m + height / 2, abs=0.003)
+
+
+def test_fingers_closed_on_nothing_held_keep_the_physics_on(
+    sim: PybulletBackend, kin: YumiKinematics, cfg: RobotConfig, cell: CellConfig
+) -> None:
+    """A grip on no foreground object (fingers closed on each other: stalled, holding
+    nothing the backend can carry) does not count as free space."""
+    traj = _move_to(kin, cfg, kin.arm_joints("right"), (0.45, -0.1, cell.table.surface_z_m + 0.12))
+    assert sim.execute(traj).ok
+    sim._grip("right")
+    skipped = sim.skipped_s
+    back = _move_to(kin, cfg, traj.goal, (0.40, -0.2, cell.table.surface_z_m + 0.12))
+    assert sim.execute(back).ok
+    assert sim.skipped_s == skipped
