@@ -71,6 +71,10 @@ objects:
   height_max_m: 0.04
   mass_kg: 0.04
   lateral_friction: 0.7
+  # rolling and spinning friction (pybullet's, metres): without them a cylinder that lands on
+  # its side rolls off the table, gaining speed as it goes, and never comes to rest [0..0.1]
+  rolling_friction: 0.0005
+  spinning_friction: 0.0005
   # share of the objects that are cylinders, the rest are boxes [0..1]
   cylinder_share: 0.4
   # dropped from this high above the cable they lie on [0..0.1]

@@ -111,6 +111,8 @@ class ObjectConfig:
     height_max_m: float = field(metadata=bounds(0.005, 0.3))
     mass_kg: float = field(metadata=bounds(0.001, 5.0))
     lateral_friction: float = field(metadata=bounds(0.0, 5.0))
+    rolling_friction: float = field(metadata=bounds(0.0, 0.1))
+    spinning_friction: float = field(metadata=bounds(0.0, 0.1))
     cylinder_share: float = field(metadata=bounds(0.0, 1.0))
     drop_height_m: float = field(metadata=bounds(0.0, 0.1))
     clearance_m: float = field(metadata=bounds(0.0, 0.5))

@@ -575,7 +575,14 @@ class SimWorld:
             orn,
             physicsClientId=c,
         )
-        p.changeDynamics(body, -1, lateralFriction=ob.lateral_friction, physicsClientId=c)
+        p.changeDynamics(
+            body,
+            -1,
+            lateralFriction=ob.lateral_friction,
+            rollingFriction=ob.rolling_friction,
+            spinningFriction=ob.spinning_friction,
+            physicsClientId=c,
+        )
         obj = SimObject(spec, body)
         self.objects.append(obj)
         self.revision += 1

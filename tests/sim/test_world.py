@@ -95,6 +95,32 @@ def test_dropped_object_rests_on_the_cable_it_was_dropped_on(cell: CellConfig) -
         assert pts[:, 2].min() > cell.table.surface_z_m + 0.0015
 
 
+@pytest.mark.parametrize("speed", [0.0, 0.03])
+def test_a_cylinder_on_its_side_comes_to_rest_on_the_table(cell: CellConfig, speed: float) -> None:
+    """A cylinder a declutter lets go of can land on its side. It rolls at most a little way
+    and stops (without rolling friction pybullet's cylinder gains speed, rolls off the table
+    and falls for ever, and the world never rests again)."""
+    with SimWorld(cell) as world:
+        obj = world.drop_object(
+            ObjectSpec("cylinder", 0.4, 0.3, 0.0, (0.02, 0.02), 0.04, (0.6, 0.8, 0.6))
+        )
+        world.step(0.5)
+        side = p.getQuaternionFromEuler([np.pi / 2, 0.0, 0.0])
+        z = cell.table.surface_z_m + 0.0105
+        p.resetBasePositionAndOrientation(
+            obj.body, [0.4, 0.3, z], side, physicsClientId=world.client
+        )
+        p.resetBaseVelocity(
+            obj.body, [speed, 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=world.client
+        )
+        world.step(3.0)
+        pos, _ = world.object_pose(obj)
+        velocity, _ = p.getBaseVelocity(obj.body, physicsClientId=world.client)
+        assert np.hypot(pos[0] - 0.4, pos[1] - 0.3) < 0.02
+        assert pos[2] == pytest.approx(z, abs=0.002)  # on the table
+        assert np.linalg.norm(velocity) < 1e-3
+
+
 def test_a_cable_needs_hubs(cell: CellConfig) -> None:
     with SimWorld(cell) as world, pytest.raises(WorldError, match="hubs"):
         world.add_cables([np.array([[0.3, 0.1], [0.5, 0.1]])])
