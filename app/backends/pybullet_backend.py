@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 
@@ -90,6 +91,15 @@ _STALL_WINDOW_S = 0.06
 #: Closing speed the fingers' motors aim at while they hold an object (they stand still
 #: against it: the speed only makes the motors push with their whole force).
 _GRIP_CLOSING_SPEED_M_S = 0.5
+
+
+class _RestWindow(NamedTuple):
+    """The rest check's current window of physics steps."""
+
+    revision: int  # the world's revision after the window's latest step
+    positions: np.ndarray  # the movable bodies' centres at its start
+    steps: int  # its steps so far
+    carried: tuple[int, ...]  # the held objects it leaves out
 
 
 class PybulletBackend(RobotBackend):
@@ -171,10 +181,8 @@ class PybulletBackend(RobotBackend):
         self.free_space_clearance_m = sim.free_space_clearance_m
         self._rest_motion_m = sim.rest_motion_m
         self._rest_window_steps = max(1, round(sim.rest_window_s / self._dt))
-        # the rest check's window: (world revision after its latest step, the movable bodies'
-        # centres at its start, its steps, the held objects it leaves out); and the world
-        # revision at which it last found rest
-        self._rest_window: tuple[int, np.ndarray, int, tuple[int, ...]] | None = None
+        # the rest check's window, and the world revision at which it last found rest
+        self._rest_window: _RestWindow | None = None
         self._rest_revision = -1
         self._gripping: set[str] = set()
         # the foreground object each gripping arm holds between its fingers (none for a grip
@@ -428,14 +436,15 @@ class PybulletBackend(RobotBackend):
             self._rest_window = None
             return
         window = self._rest_window
-        if window is None or world.revision != window[0] + 1 or window[3] != carried:
-            self._rest_window = (world.revision, world.movable_positions(carried), 0, carried)
+        if window is None or world.revision != window.revision + 1 or window.carried != carried:
+            self._rest_window = _RestWindow(
+                world.revision, world.movable_positions(carried), 0, carried
+            )
             return
-        _, positions, steps, _ = window
-        if steps + 1 < self._rest_window_steps:
-            self._rest_window = (world.revision, positions, steps + 1, carried)
+        if window.steps + 1 < self._rest_window_steps:
+            self._rest_window = window._replace(revision=world.revision, steps=window.steps + 1)
             return
-        moved = np.linalg.norm(world.movable_positions(carried) - positions, axis=1)
+        moved = np.linalg.norm(world.movable_positions(carried) - window.positions, axis=1)
         if len(moved) == 0 or float(moved.max()) < self._rest_motion_m:
             self._rest_revision = world.revision
         self._rest_window = None

@@ -145,6 +145,15 @@ def _hand_frame_pose(sim: PybulletBackend, world: SimWorld, arm: str, body: int)
     return np.array([*rel[0], *rel[1]])
 
 
+def _run(sim: PybulletBackend, steps) -> None:
+    """Send a plan's steps one by one (arm motions and gripper commands), each ending well."""
+    for step in steps:
+        if isinstance(step, GripperCommand):
+            assert sim.set_gripper(step.arm, step.opening_m).ok
+        else:
+            assert sim.execute(step).ok
+
+
 def test_a_box_carried_high_above_the_cable_passes_without_physics_in_the_fingers(
     sim: PybulletBackend, world: SimWorld, kin: YumiKinematics, cfg: RobotConfig, cell: CellConfig
 ) -> None:
@@ -163,11 +172,7 @@ def test_a_box_carried_high_above_the_cable_passes_without_physics_in_the_finger
     assert plan.ok, plan.outcome.message
     carry = plan.steps[5]
     assert isinstance(carry, JointTrajectory) and not carry.contact
-    for step in plan.steps[:5]:
-        if isinstance(step, GripperCommand):
-            assert sim.set_gripper(step.arm, step.opening_m).ok
-        else:
-            assert sim.execute(step).ok
+    _run(sim, plan.steps[:5])
     in_hand = _hand_frame_pose(sim, world, "right", box.body)
     cable = world.cable_points(0)
     skipped = sim.skipped_s
@@ -175,11 +180,7 @@ def test_a_box_carried_high_above_the_cable_passes_without_physics_in_the_finger
     assert sim.skipped_s - skipped > 0.8 * carry.duration_s
     np.testing.assert_allclose(_hand_frame_pose(sim, world, "right", box.body), in_hand, atol=1e-4)
     assert np.linalg.norm(world.cable_points(0) - cable, axis=1).max() < 5e-4
-    for step in plan.steps[6:]:
-        if isinstance(step, GripperCommand):
-            assert sim.set_gripper(step.arm, step.opening_m).ok
-        else:
-            assert sim.execute(step).ok
+    _run(sim, plan.steps[6:])
     sim.step(0.5)
     final, _ = world.object_pose(box)
     assert np.linalg.norm(final[:2] - drop) < 0.01, final
