@@ -13,6 +13,7 @@ and its height, the skill plans, for the arm of its choice:
    bottom that far above the table);
 5. a straight line at that height to above the drop point (a joint move between the two could
    swing the held object low or out of the workspace), open the gripper, a joint move home.
+   The caller may give one drop point per arm (each on its own arm's side of the table).
 
 The safety gate keeps every TCP sample inside the workspace box, so the drop point is a
 table point inside the box (its edge region, away from the cables), passed in by the caller.
@@ -21,12 +22,12 @@ Steps 2 and 4 are contact moves: the grasp may go below the free-move floor.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from app.backends.backend import ExecutionStatus, RobotBackend
-from app.robot.kinematics import FINGER_RANGE_M, YumiKinematics
+from app.robot.kinematics import ARMS, FINGER_RANGE_M, YumiKinematics
 from app.robot.robot_config import RobotConfig
 from skills.sequence import (
     SequenceBuilder,
@@ -59,12 +60,13 @@ class PickAndPlace:
         center_xy_m: Sequence[float],
         short_side_angle_rad: float,
         height_m: float,
-        drop_xy_m: Sequence[float],
+        drop_xy_m: Sequence[float] | Mapping[str, Sequence[float]],
         arm: str | None = None,
     ) -> SkillPlan:
         """The pick-and-place sequence (by ``arm``, or the preferred arm that can), or why
         not. ``short_side_angle_rad`` is the short side's direction from world x,
-        counter-clockwise seen from above."""
+        counter-clockwise seen from above; ``drop_xy_m`` is one drop point for either arm, or
+        one per arm (``{"left": ..., "right": ...}``)."""
         if not np.isfinite(height_m) or height_m <= 0.0:
             return SkillPlan.failure(
                 self.name,
@@ -72,7 +74,10 @@ class PickAndPlace:
                 f"object height must be positive, got {height_m}",
             )
         centre = np.asarray(center_xy_m, dtype=float)[:2]
-        drop = np.asarray(drop_xy_m, dtype=float)[:2]
+        if isinstance(drop_xy_m, Mapping):
+            drops = {a: np.asarray(drop_xy_m[a], dtype=float)[:2] for a in ARMS}
+        else:
+            drops = dict.fromkeys(ARMS, np.asarray(drop_xy_m, dtype=float)[:2])
         table = self.cfg.table.surface_z_m
         grasp_z = max(table + 0.5 * height_m, self.lowest_grasp_z_m)
         above_z = max(table + height_m + self.clearance_m, self.approach_z_m)
@@ -84,7 +89,7 @@ class PickAndPlace:
             b.line_move([*centre, grasp_z], "down to the grasp", contact=True)
             b.gripper(0.0)
             b.line_move([*centre, carry_z], "lift", contact=True)
-            b.line_move([*drop, carry_z], "carry", contact=False)
+            b.line_move([*drops[b.arm], carry_z], "carry", contact=False)
             b.gripper(FINGER_RANGE_M[1])
             b.joint_move(self.kin.nominal(b.arm), "home")
 

@@ -6,7 +6,10 @@ one per arm (the behaviour runs the two at once where the backend and the safety
 else one after the other: :mod:`behaviors.declutter`). An object is
 grasped across its short side at its centre and dropped at the free spot of the reachable
 workspace (``drop_margin_m`` inside the box) that lies farthest from every cable, hub and
-other object (and at least ``drop_clearance_widths`` from them), found on the image alone.
+other object (and at least ``drop_clearance_widths`` from them), found on the image alone, on
+the half of the table of the arm that carries it (world y >= 0 for the left arm): a carry
+across the table is a long straight line the arm often cannot follow, and it sweeps past the
+other arm. Where an arm's half has no such spot, that arm carries to the other half's.
 
 **Divergence points**, in this order:
 1. the point that unblocks the most unresolved traces (those that pass within
@@ -47,7 +50,7 @@ from app.perception.divergence import DivergenceKind, DivergencePoint
 from app.perception.objects import SceneObject
 from app.perception.pipeline import PerceptionResult
 from app.perception.push_plan import PushPlan
-from app.robot.kinematics import FINGER_RANGE_M
+from app.robot.kinematics import ARMS, FINGER_RANGE_M
 from app.robot.robot_config import RobotConfig
 from app.tree.episode_state import (
     ActionChoice,
@@ -253,10 +256,15 @@ def drop_point(
     projection: TableProjection,
     robot_cfg: RobotConfig,
     cfg: TreeConfig,
+    arm: str | None = None,
 ) -> tuple[float, float] | None:
     """Where to put ``obj`` down (image pixels): the reachable free spot farthest from every
-    cable, hub and other object, at least the clearance away; ``taken`` are (centre, radius)
-    of drops already chosen this step. None when there is no such spot."""
+    cable, hub and other object, at least the clearance away, on ``arm``'s half of the table
+    (world y >= 0 for the left arm, <= 0 for the right) or, with ``arm`` None, anywhere;
+    ``taken`` are (centre, radius) of drops already chosen this step. None when there is no
+    such spot."""
+    if arm is not None and arm not in ARMS:
+        raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
     blocked, scale = _obstacles(result, objects, skip={obj.id})
     for (x, y), r in taken:
         cv2.circle(blocked, (round(x * scale), round(y * scale)), round(r * scale), 1, -1)
@@ -268,6 +276,8 @@ def drop_point(
     m = cfg.drop_margin_m
     for x_m in np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m):
         for y_m in np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m):
+            if (arm == "left" and y_m < 0.0) or (arm == "right" and y_m > 0.0):
+                continue
             u, v = projection.table_to_pixel(float(x_m), float(y_m))
             if not (radius <= u <= result.width - 1 - radius):
                 continue
@@ -317,16 +327,26 @@ def declutter_targets(
                 )
             )
             continue
-        drop = drop_point(result, obj, result.objects, taken, projection, robot_cfg, cfg)
-        if drop is None:
+        drops = {
+            arm: drop_point(result, obj, result.objects, taken, projection, robot_cfg, cfg, arm)
+            for arm in ARMS
+        }
+        if all(d is None for d in drops.values()):
             refusals.append(
                 Refusal(Primitive.DECLUTTER, xy, f"no free spot to put object {obj.id} down")
             )
             continue
-        taken.append((drop, 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))))
+        radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
+        taken.extend((d, radius) for d in drops.values() if d is not None)
         targets.append(
             DeclutterTarget(
-                obj.id, xy, _xy(obj.short_axis), obj.short_side_px, drop, tuple(obj.occludes)
+                obj.id,
+                xy,
+                _xy(obj.short_axis),
+                obj.short_side_px,
+                drops["left"],
+                drops["right"],
+                tuple(obj.occludes),
             )
         )
     return targets, refusals
@@ -344,8 +364,8 @@ def plan_declutter(
     c = np.asarray(target.centre_xy)
     tip = projection.pixel_to_table(c + 10.0 * np.asarray(target.short_axis))
     angle = float(np.arctan2(tip[1] - centre[1], tip[0] - centre[0]))
-    drop = projection.pixel_to_table(target.drop_xy)
-    return pick.plan(centre, angle, object_height_m, drop, arm=arm)
+    drops = {a: projection.pixel_to_table(target.drop_for(a)) for a in ARMS}
+    return pick.plan(centre, angle, object_height_m, drops, arm=arm)
 
 
 def choose_declutter(

@@ -61,15 +61,32 @@ class Refusal:
 
 @dataclass(frozen=True)
 class DeclutterTarget:
-    """An object to take off the cables: its grasp and drop points in the image (pixels), the
-    direction of its short side in the image, and what it hides."""
+    """An object to take off the cables: its grasp point in the image (pixels), the direction
+    of its short side in the image, a drop point on each arm's half of the table (None where
+    that half has no room), and what it hides."""
 
     object_id: int
     centre_xy: tuple[float, float]
     short_axis: tuple[float, float]
     short_side_px: float
-    drop_xy: tuple[float, float]
+    left_drop_xy: tuple[float, float] | None
+    right_drop_xy: tuple[float, float] | None
     occludes: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        if self.left_drop_xy is None and self.right_drop_xy is None:
+            raise ValueError(f"object {self.object_id}: a declutter target needs a drop point")
+
+    def drop_for(self, arm: str) -> tuple[float, float]:
+        """Where ``arm`` puts the object down: on its own half, else on the other's."""
+        own, other = (
+            (self.left_drop_xy, self.right_drop_xy)
+            if arm == "left"
+            else (self.right_drop_xy, self.left_drop_xy)
+        )
+        drop = own if own is not None else other
+        assert drop is not None  # __post_init__
+        return drop
 
 
 @dataclass(frozen=True)

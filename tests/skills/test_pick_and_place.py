@@ -79,3 +79,15 @@ def test_unreachable_object_and_bad_height(kin: YumiKinematics, cfg: RobotConfig
     assert far.outcome.status is ExecutionStatus.PLANNING_FAILURE and far.steps == ()
     flat = skill.plan((0.35, 0.25), 0.0, 0.0, (0.2, 0.4))
     assert flat.outcome.status is ExecutionStatus.PRECONDITION_FAILURE
+
+
+@pytest.mark.parametrize(("centre", "arm"), [((0.35, 0.25), "left"), ((0.4, -0.2), "right")])
+def test_each_arm_carries_to_its_own_drop_point(
+    kin: YumiKinematics, cfg: RobotConfig, centre: tuple[float, float], arm: str
+) -> None:
+    drops = {"left": (0.2, 0.4), "right": (0.18, -0.42)}
+    plan = PickAndPlace(kin, cfg).plan(centre, 0.4, 0.04, drops)
+    assert_chained_and_gated(plan, kin, cfg)
+    assert plan.arm == arm
+    released = kin.tcp_pose(arm, plan.trajectories[3].goal).position
+    np.testing.assert_allclose(released[:2], drops[arm], atol=1e-3)

@@ -6,12 +6,15 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from app.perception.cable_distance import NoPlan
 from app.perception.divergence import DivergenceKind, DivergencePoint
+from app.perception.objects import SceneObject
 from app.perception.pipeline import perceive
-from app.tree.action_choice import drop_point, is_consistent
-from app.tree.episode_state import AttemptMemory, Primitive
+from app.tree.action_choice import declutter_targets, drop_point, is_consistent, plan_declutter
+from app.tree.episode_state import AttemptMemory, DeclutterTarget, Primitive
+from skills.pick_and_place import PickAndPlace
 from tests.skills.conftest import AffineProjection
 
 
@@ -133,3 +136,71 @@ def test_no_drop_point_when_the_free_space_is_too_small(trace_cfg, steep_scene):
         drop_point(result, huge, [huge], [], AffineProjection(), trace_cfg.robot, trace_cfg.tree)
         is None
     )
+
+
+#: The hand-made scenes' middle column over the table's centre line (world y = 0), so that
+#: half of each image lies on either arm's side.
+_CENTRED = AffineProjection(origin=(0.55, 0.24))
+
+
+def _clearance(result, xy) -> float:
+    """Distance (pixels) from ``xy`` to the nearest cable pixel of ``result``."""
+    seg = result.segmentation
+    ys, xs = np.nonzero(seg.mask)
+    cables = seg.to_image(np.stack([xs, ys], axis=1).astype(float))
+    return float(np.min(np.linalg.norm(cables - np.asarray(xy), axis=1)))
+
+
+def test_each_arm_puts_an_object_down_on_its_own_half_of_the_table(trace_cfg, steep_scene):
+    result = perceive(steep_scene, trace_cfg.perception)
+    obj = _Box(0, (480.0, 270.0), 60.0)
+    need = 30.0 * np.sqrt(2) + trace_cfg.tree.drop_clearance_widths * result.cable_width_px
+    drops = {}
+    for arm, side in (("left", 1.0), ("right", -1.0)):
+        xy = drop_point(result, obj, [obj], [], _CENTRED, trace_cfg.robot, trace_cfg.tree, arm)
+        assert xy is not None, arm
+        assert side * _CENTRED.pixel_to_table(xy)[1] >= 0.0, (arm, xy)
+        assert _clearance(result, xy) >= need - 2.0
+        drops[arm] = xy
+    # Anywhere on the table, the best of the two halves.
+    anywhere = drop_point(result, obj, [obj], [], _CENTRED, trace_cfg.robot, trace_cfg.tree)
+    assert anywhere in drops.values()
+    with pytest.raises(ValueError, match="arm"):
+        drop_point(result, obj, [obj], [], _CENTRED, trace_cfg.robot, trace_cfg.tree, "middle")
+
+
+def _object(oid: int, centre: tuple[float, float], side: float) -> SceneObject:
+    box = _Box(oid, centre, side)
+    return SceneObject(
+        oid, box.polygon, centre, (1.0, 0.0), side, side, side * side, occludes=(oid,)
+    )
+
+
+@pytest.mark.parametrize(
+    ("centre", "arm", "side"), [((300.0, 120.0), "left", 1.0), ((660.0, 420.0), "right", -1.0)]
+)
+def test_a_decluttered_object_stays_on_the_side_of_the_arm_that_carries_it(
+    trace_cfg, steep_scene, kin, centre, arm, side
+):
+    """The carry is a straight line at the lift height: across the table it is long and
+    sweeps past the other arm, so each arm puts its object down on its own half."""
+    result = perceive(steep_scene, trace_cfg.perception)
+    obj = _object(0, centre, 40.0)
+    result = dataclasses.replace(result, objects=(obj,))
+    targets, refusals = declutter_targets(result, [obj], _CENTRED, trace_cfg.robot, trace_cfg.tree)
+    assert refusals == [] and len(targets) == 1
+    plan = plan_declutter(targets[0], PickAndPlace(kin, trace_cfg.robot), _CENTRED, 0.04)
+    assert plan.ok, plan.outcome.message
+    assert plan.arm == arm
+    released = kin.tcp_pose(arm, plan.trajectories[3].goal).position
+    assert side * released[1] >= 0.0, released
+    np.testing.assert_allclose(
+        released[:2], _CENTRED.pixel_to_table(targets[0].drop_for(arm)), atol=1e-3
+    )
+
+
+def test_an_arm_whose_half_has_no_room_uses_the_other_half():
+    target = DeclutterTarget(0, (10.0, 10.0), (1.0, 0.0), 20.0, None, (400.0, 300.0), (0,))
+    assert target.drop_for("left") == target.drop_for("right") == (400.0, 300.0)
+    with pytest.raises(ValueError, match="drop point"):
+        DeclutterTarget(0, (10.0, 10.0), (1.0, 0.0), 20.0, None, None, (0,))
