@@ -52,6 +52,17 @@ class WorkspaceConfig:
     z_min_m: float = bounded(-1.0, 3.0, "bottom, at most the contact floor")
     z_max_m: float = bounded(-1.0, 3.0, "top")
 
+    def holds_xy(self, x_m: float, y_m: float) -> bool:
+        """Whether the table point (x, y) lies inside the box's footprint."""
+        return self.x_min_m <= x_m <= self.x_max_m and self.y_min_m <= y_m <= self.y_max_m
+
+    def footprint_text(self) -> str:
+        """The footprint for messages: ``x [a, b], y [c, d] m``."""
+        return (
+            f"x [{self.x_min_m:.2f}, {self.x_max_m:.2f}], "
+            f"y [{self.y_min_m:.2f}, {self.y_max_m:.2f}] m"
+        )
+
 
 @dataclass(frozen=True)
 class FloorConfig:

@@ -327,6 +327,17 @@ def declutter_targets(
                 )
             )
             continue
+        x_m, y_m = projection.pixel_to_table(xy)
+        if not robot_cfg.workspace.holds_xy(x_m, y_m):
+            refusals.append(
+                Refusal(
+                    Primitive.DECLUTTER,
+                    xy,
+                    f"object {obj.id} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside "
+                    f"the workspace box ({robot_cfg.workspace.footprint_text()})",
+                )
+            )
+            continue
         drops = {
             arm: drop_point(result, obj, result.objects, taken, projection, robot_cfg, cfg, arm)
             for arm in ARMS

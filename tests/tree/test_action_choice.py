@@ -204,3 +204,18 @@ def test_an_arm_whose_half_has_no_room_uses_the_other_half():
     assert target.drop_for("left") == target.drop_for("right") == (400.0, 300.0)
     with pytest.raises(ValueError, match="drop point"):
         DeclutterTarget(0, (10.0, 10.0), (1.0, 0.0), 20.0, None, None, (0,))
+
+
+def test_an_object_beyond_the_workspace_is_refused_with_where_it_lies(trace_cfg, steep_scene):
+    """The table runs on beyond the box both arms reach: an object there is refused with
+    its place, not planned and refused by the gate."""
+    far = AffineProjection(origin=(0.60, 0.24))  # image rows 0-100: beyond x = 0.55 m
+    result = perceive(steep_scene, trace_cfg.perception)
+    beyond, inside = _object(0, (480.0, 40.0), 40.0), _object(1, (300.0, 480.0), 40.0)
+    result = dataclasses.replace(result, objects=(beyond, inside))
+    targets, refusals = declutter_targets(
+        result, [beyond, inside], far, trace_cfg.robot, trace_cfg.tree
+    )
+    assert [t.object_id for t in targets] == [1]
+    assert len(refusals) == 1 and "object 0 lies at (0.580, " in refusals[0].why_not
+    assert "outside the workspace box (x [0.15, 0.55], y [-0.45, 0.45] m)" in refusals[0].why_not
