@@ -4,13 +4,14 @@
 
 # T_max: an episode ends after this many steps (primitives) at the latest [1..100]
 max_steps: 10
-# an episode may also end where the traces explain the picture: at most this share of its
+# an episode also ends where the traces explain the picture: at most this share of its
 # cable on no trace (app/perception/untraced.py) and no object hiding a cable, even with pairs
-# left unresolved. 0 (the default, the paper's rule) ends only on resolved pairs or at T_max.
-# Measured in the simulated cell (README, "When to stop"): 0.005 ran a seventh of the
-# primitives for about the same final percent on scenes it was not picked on, lower on tiers
-# 1-2 and higher on tiers 3-4 [0..1]
-explained_max_untraced_share: 0.0
+# left unresolved. 0 turns it off: the paper's rule alone, resolved pairs or T_max.
+# Measured in the simulated cell (README, "When to stop"): over 60 trials it was not picked on
+# (seeds 23 and 24 and 27 without objects, 26 with them), 0.005 ended 4.1 points higher a
+# trial on average than the paper's rule alone (-0.4, +4.3 and +12.8 by set), after a fifth
+# to a third of the primitives, in a third of the time or less [0..1]
+explained_max_untraced_share: 0.005
 # two primitives closer than this are at the same place [0.5..50]
 same_place_widths: 8.0
 # a primitive runs at most this often at the same place, and never again there once a run

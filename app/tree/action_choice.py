@@ -22,11 +22,11 @@ A point is skipped when perception has no plan for it, when the same primitive r
 or when its skill cannot be planned (no IK, refused by the safety gate); the first one left is
 the step's action, and every skipped one is recorded with the reason.
 
-**Explained** (:func:`is_explained`, off unless ``explained_max_untraced_share`` is above 0):
-the episode may also end, pairs resolved or not, when next to no cable in the picture lies on
-no trace and no object hides a cable. In the simulated cell such a step's answer was right for
-about nine tenths of the cable length on average, but ending there gained nothing on average
-on scenes the rule was not picked on (README, "Measured in the closed loop, in short").
+**Explained** (:func:`is_explained`, on with the shipped ``explained_max_untraced_share``;
+0 turns it off): the episode also ends, pairs resolved or not, when next to no cable in the
+picture lies on no trace and no object hides a cable. A push or a dilation from such a step
+re-draws the answer more often than it mends it, so ending there ends about as high or
+higher, after a fraction of the primitives (README, "When to stop").
 
 **Done** (:func:`is_consistent`): every connector in a resolved pair, no divergence point
 left but contacts of resolved pairs, and those only once the pairing has come out the same

@@ -53,17 +53,18 @@ def shallow_scene() -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
-def trace_cfg() -> TraceConfig:
-    """The shipped config: an episode ends on resolved pairs or at T_max."""
+def explained_cfg() -> TraceConfig:
+    """The shipped config: an episode ends on resolved pairs, where the traces explain the
+    picture, or at T_max."""
     cfg = load_trace_config()
-    assert cfg.tree.explained_max_untraced_share == 0.0, "the tests here expect the paper's end"
+    assert cfg.tree.explained_max_untraced_share == 0.005, "the tests here expect 0.005"
     return cfg
 
 
 @pytest.fixture(scope="session")
-def explained_cfg(trace_cfg: TraceConfig) -> TraceConfig:
-    """The shipped config with the explained-picture end on, at the share measured."""
-    return with_tree(trace_cfg, explained_max_untraced_share=0.005)
+def trace_cfg(explained_cfg: TraceConfig) -> TraceConfig:
+    """The shipped config with the paper's end alone: resolved pairs or T_max."""
+    return with_tree(explained_cfg, explained_max_untraced_share=0.0)
 
 
 def with_tree(config: TraceConfig, **changes) -> TraceConfig:
