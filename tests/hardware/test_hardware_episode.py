@@ -23,7 +23,15 @@ from app.sim.camera import Camera, load_camera_config
 from app.tree.episode_state import EndReason
 from app.tree.hardware_episode import run_hardware_episode
 from tests.hardware.conftest import Frames
-from tests.tree.conftest import H, W, shallow_scene, steep_scene, trace_cfg, with_tree  # noqa: F401
+from tests.tree.conftest import (  # noqa: F401  (shared fixtures)
+    H,
+    W,
+    explained_cfg,
+    shallow_scene,
+    steep_scene,
+    trace_cfg,
+    with_tree,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 
