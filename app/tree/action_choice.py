@@ -265,6 +265,20 @@ def drop_point(
     such spot."""
     if arm is not None and arm not in ARMS:
         raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
+    return _drop_spots(result, obj, objects, taken, projection, robot_cfg, cfg)[arm]
+
+
+def _drop_spots(
+    result: PerceptionResult,
+    obj: SceneObject,
+    objects: Sequence[SceneObject],
+    taken: Sequence[tuple[tuple[float, float], float]],
+    projection: TableProjection,
+    robot_cfg: RobotConfig,
+    cfg: TreeConfig,
+) -> dict[str | None, tuple[float, float] | None]:
+    """:func:`drop_point` for each arm's half and for anywhere (key None), from one map of
+    the free space and one pass over the drop grid."""
     blocked, scale = _obstacles(result, objects, skip={obj.id})
     for (x, y), r in taken:
         cv2.circle(blocked, (round(x * scale), round(y * scale)), round(r * scale), 1, -1)
@@ -272,12 +286,10 @@ def drop_point(
     radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
     need = radius + cfg.drop_clearance_widths * max(result.cable_width_px, 1.0)
     ws = robot_cfg.workspace
-    best: tuple[float, tuple[float, float]] | None = None
+    best: dict[str | None, tuple[float, tuple[float, float]] | None] = dict.fromkeys((None, *ARMS))
     m = cfg.drop_margin_m
     for x_m in np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m):
         for y_m in np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m):
-            if (arm == "left" and y_m < 0.0) or (arm == "right" and y_m > 0.0):
-                continue
             u, v = projection.table_to_pixel(float(x_m), float(y_m))
             if not (radius <= u <= result.width - 1 - radius):
                 continue
@@ -286,9 +298,14 @@ def drop_point(
             wy = min(free.shape[0] - 1, max(0, round(v * scale)))
             wx = min(free.shape[1] - 1, max(0, round(u * scale)))
             room = float(free[wy, wx])
-            if room >= need and (best is None or room > best[0]):
-                best = (room, (u, v))
-    return None if best is None else best[1]
+            if room < need:
+                continue
+            halves = [k for k, keep in (("left", y_m >= 0.0), ("right", y_m <= 0.0)) if keep]
+            for key in (None, *halves):
+                kept = best[key]
+                if kept is None or room > kept[0]:
+                    best[key] = (room, (u, v))
+    return {key: None if kept is None else kept[1] for key, kept in best.items()}
 
 
 def _short_side_m(projection: TableProjection, obj: SceneObject) -> float:
@@ -338,17 +355,14 @@ def declutter_targets(
                 )
             )
             continue
-        drops = {
-            arm: drop_point(result, obj, result.objects, taken, projection, robot_cfg, cfg, arm)
-            for arm in ARMS
-        }
-        if all(d is None for d in drops.values()):
+        drops = _drop_spots(result, obj, result.objects, taken, projection, robot_cfg, cfg)
+        if drops["left"] is None and drops["right"] is None:
             refusals.append(
                 Refusal(Primitive.DECLUTTER, xy, f"no free spot to put object {obj.id} down")
             )
             continue
         radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
-        taken.extend((d, radius) for d in drops.values() if d is not None)
+        taken.extend((drops[a], radius) for a in ARMS if drops[a] is not None)
         targets.append(
             DeclutterTarget(
                 obj.id,
