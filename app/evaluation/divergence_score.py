@@ -15,6 +15,15 @@ Where a trace switches onto a cable that runs at a shallow angle to its own, it 
 the metric's tolerance of its own cable for several widths past the place it switched, so the
 departure lies that far on. ``caught_at_switch_flags`` also counts a departure caught when a
 point lies within ``3 * cable_width_px`` of its trace's first switch.
+
+What any comparison of the traces could mark. The divergence analysis reads only the traces:
+a departure leaves a mark in them only where two traces meet or part near it (come within the
+overlap distance of each other, or go out of it). ``markable_flags`` says, for each
+departure, whether such a place (away from both traces' ends), or a reported point, lies
+within ``3 * cable_width_px`` of it: the share of departures that any analysis comparing
+these traces could catch, whatever it chose to report. ``partner_wrong_flags`` says whether
+the trace from the other end of the departing trace's own cable went wrong too (or there is
+none): then the two traces of the cable do not run along each other up to the departure.
 """
 
 from __future__ import annotations
@@ -49,6 +58,11 @@ class DivergenceScore:
     # for each departure: caught, or a point within CATCH_WIDTHS widths of its trace's first
     # switch (the place it went onto the other cable)
     caught_at_switch_flags: tuple[bool, ...] = ()
+    # for each departure: a divergence point, or a place where two traces meet or part, lies
+    # within CATCH_WIDTHS widths of it (empty when the overlap distance was not given)
+    markable_flags: tuple[bool, ...] = ()
+    # for each departure: the trace from the other end of its cable went wrong too (or none)
+    partner_wrong_flags: tuple[bool, ...] = ()
 
     @property
     def departures(self) -> int:
@@ -61,6 +75,14 @@ class DivergenceScore:
     @property
     def caught_at_switch(self) -> int:
         return sum(self.caught_at_switch_flags)
+
+    @property
+    def markable(self) -> int:
+        return sum(self.markable_flags)
+
+    @property
+    def partner_wrong(self) -> int:
+        return sum(self.partner_wrong_flags)
 
 
 def _point_at_length(path: np.ndarray, length: float) -> np.ndarray:
@@ -105,6 +127,8 @@ class Departure:
     cable: int
     true_path: np.ndarray
     trace_path: np.ndarray
+    # the trace from the other end of this cable went wrong too, or no trace starts there
+    partner_wrong: bool = False
 
 
 def _own_cable(gt: SceneGroundTruth, start: np.ndarray, r_start: float) -> tuple[int, bool] | None:
@@ -146,17 +170,27 @@ def follow_outcomes(
     of it); and the first departure of every trace that starts at a true end and does not."""
     r_start = start_radius_px(gt.cable_width_px, gt.px_per_cm)
     followed_flags: list[bool] = []
-    out: list[Departure] = []
+    ends: list[tuple[int, bool] | None] = []  # each trace's own cable, and whether its 2nd end
+    wrong: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
     for trace in result.traces:
         path = np.asarray(trace.path)
         found = _followed(gt, path, r_start)
         if found is None:
             followed_flags.append(False)
+            ends.append(None)
             continue
-        k, true_path, length, followed = found
+        _, true_path, length, followed = found
+        ends.append(_own_cable(gt, path[0], r_start))
         followed_flags.append(followed >= FULL_FRACTION * length)
         if not followed_flags[-1]:
-            out.append(Departure(_point_at_length(true_path, followed), k, true_path, path))
+            wrong.append((len(ends) - 1, true_path, path, _point_at_length(true_path, followed)))
+    out = []
+    for i, true_path, path, point in wrong:
+        cable, second = ends[i]
+        partner_right = any(
+            end == (cable, not second) and followed_flags[m] for m, end in enumerate(ends)
+        )
+        out.append(Departure(point, cable, true_path, path, partner_wrong=not partner_right))
     return followed_flags, out
 
 
@@ -172,11 +206,49 @@ def traces_followed(gt: SceneGroundTruth, result: PerceptionResult) -> list[bool
     return follow_outcomes(gt, result)[0]
 
 
+def meetings_and_partings(
+    paths: Sequence[np.ndarray], width_px: float, overlap_widths: float, margin_widths: float = 3.0
+) -> np.ndarray:
+    """Every place where two of ``paths`` meet or part: both ends of every run of one path's
+    points that lie within ``overlap_widths * width_px`` of another path, where that end lies
+    at least ``margin_widths`` widths (along both paths) from either path's ends. (k, 2)."""
+    tol = overlap_widths * width_px
+    margin = margin_widths * width_px
+    usable = [np.asarray(p, np.float64) for p in paths if len(p) >= 2]
+    trees = [cKDTree(p) for p in usable]
+    along = [
+        np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        for p in usable
+    ]
+
+    def inside(n: int, k: int) -> bool:
+        return margin <= along[n][k] <= along[n][-1] - margin
+
+    out = []
+    for i, path in enumerate(usable):
+        for j, tree in enumerate(trees):
+            if j == i:
+                continue
+            dist, nearest = tree.query(path, distance_upper_bound=tol)
+            near = np.concatenate([[0], np.isfinite(dist).astype(np.int8), [0]])
+            edges = np.flatnonzero(np.diff(near))
+            for first, stop in zip(edges[::2], edges[1::2], strict=True):
+                for k in (int(first), int(stop) - 1):
+                    if inside(i, k) and inside(j, int(nearest[k])):
+                        out.append(path[k])
+    return np.array(out, np.float64).reshape(-1, 2)
+
+
 def score_divergence(
-    gt: SceneGroundTruth, result: PerceptionResult, found: Sequence[Departure] | None = None
+    gt: SceneGroundTruth,
+    result: PerceptionResult,
+    found: Sequence[Departure] | None = None,
+    overlap_widths: float | None = None,
 ) -> DivergenceScore:
     """Departures of the traces of ``result`` from their true cables (``found``, when they
-    are known already), against its points."""
+    are known already), against its points. With ``overlap_widths`` (the analysis's overlap
+    distance, in widths), also which departures any comparison of the traces could mark
+    (module docstring)."""
     reach = CATCH_WIDTHS * gt.cable_width_px
     trees = [cKDTree(resample_polyline(c.path)) for c in gt.cables]
     found = departures(gt, result) if found is None else found
@@ -204,4 +276,26 @@ def score_divergence(
         sw = np.array(first, np.float64).reshape(-1, 2)
         near = np.linalg.norm(sw[:, None, :] - points[None, :, :], axis=2).min(axis=1) <= reach
         caught_at_switch = tuple(bool(c or n) for c, n in zip(caught, near, strict=True))
-    return DivergenceScore(caught, len(points), int(false.sum()), at_switch, caught_at_switch)
+    markable: tuple[bool, ...] = ()
+    if overlap_widths is not None:
+        marks = np.concatenate(
+            [
+                points,
+                meetings_and_partings(
+                    [t.path for t in result.traces], gt.cable_width_px, overlap_widths
+                ),
+            ]
+        )
+        markable = tuple(
+            bool(len(marks)) and float(np.linalg.norm(marks - p, axis=1).min()) <= reach
+            for p in deps
+        )
+    return DivergenceScore(
+        caught,
+        len(points),
+        int(false.sum()),
+        at_switch,
+        caught_at_switch,
+        markable,
+        tuple(d.partner_wrong for d in found),
+    )

@@ -9,7 +9,9 @@ join the two ends of one true cable (app/evaluation/resolved_pairs.py), the trac
 they ended (at a connector, back at their own hub, lost, in a loop, ...) with how many of each
 follow their own cable to the end, how well the divergence points mark where traces go wrong
 (app/evaluation/divergence_score.py; of the false points, those at a later switch of a trace
-already wrong), the places where traces go wrong by their crossing angle
+already wrong; the departures that leave any mark in the traces, where two of them meet or
+part, which bounds what any comparison of the traces could catch; and the departures whose
+cable's other trace went wrong too), the places where traces go wrong by their crossing angle
 (app/evaluation/departure_angles.py), how many points got a motion plan, and time per cable
 by stage, with the share the analysis (pairing, divergence points, plans) adds to part 1
 (segmentation, connectors, tracing). ``curve_style`` picks the generator's smooth or wild
@@ -85,6 +87,13 @@ class RowStats:
     caught_at_switch: int = 0
     false_points: int = 0
     false_at_later_switch: int = 0
+    # departures near a place where two traces meet or part, or near a point: what any
+    # comparison of the traces could catch (app/evaluation/divergence_score.py)
+    markable: int = 0
+    # departures of a trace whose cable's other trace went wrong too (or was not traced)
+    partner_wrong: int = 0
+    # the analysis's overlap distance, widths (divergence.overlap_widths)
+    overlap_widths: float = 0.7
     # departures by the crossing angle where they happen, in the bins of departure_angles
     departure_angle_counts: list[int] = field(default_factory=lambda: [0] * len(BIN_NAMES))
     # of those, the ones a divergence point catches
@@ -128,12 +137,14 @@ class RowStats:
             counts[1] += 1
         self.crossings.append(gt.crossings)
         self.connectors_exact += int(connectors_match(gt, result))
-        div = score_divergence(gt, result, found)
+        div = score_divergence(gt, result, found, self.overlap_widths)
         self.departures += div.departures
         self.caught += div.caught
         self.caught_at_switch += div.caught_at_switch
         self.false_points += div.false_points
         self.false_at_later_switch += div.false_at_later_switch
+        self.markable += div.markable
+        self.partner_wrong += div.partner_wrong
         angles = departure_angles(gt, result, found)
         for i, n in enumerate(angle_bin_counts(angles)):
             self.departure_angle_counts[i] += n
@@ -243,14 +254,16 @@ def _format_table(rows: list[RowStats]) -> str:
         "hallucinated | resolved pairs right | traces that follow their cable, by how they "
         "ended | crossings | departures caught | "
         "caught at the departure or its switch | false points/scene | "
-        "false at a later switch | departures caught, by crossing angle ("
+        "false at a later switch | departures near two traces meeting or parting | "
+        "departures whose cable's other trace went wrong too | "
+        "departures caught, by crossing angle ("
         + ", ".join(BIN_NAMES)
         + ") | untraced share | percent correct, warned untraced / not (scenes) | plans made | "
         "seg s/cable | conn s/cable | trace s/cable | analysis s/cable | total s/cable | "
         "analysis / part 1 | seg s/image | mask IoU | percent correct, noisy copies | "
         "mean change per scene, noisy copies |"
     )
-    lines = [head, "|" + "---|" * 27]
+    lines = [head, "|" + "---|" * 29]
     for r in rows:
         p = np.array(r.percents) if r.percents else np.zeros(1)
         t = {k: float(np.mean(v)) for k, v in r.stage_s_per_cable.items()}
@@ -264,6 +277,7 @@ def _format_table(rows: list[RowStats]) -> str:
             f"{r.caught}/{r.departures} | {r.caught_at_switch}/{r.departures} | "
             f"{r.false_points / max(1, len(r.percents)):.2f} | "
             f"{r.false_at_later_switch}/{r.false_points} | "
+            f"{r.markable}/{r.departures} | {r.partner_wrong}/{r.departures} | "
             f"{_by_angle(r.caught_angle_counts, r.departure_angle_counts)} | "
             f"{np.mean(r.untraced_shares) if r.untraced_shares else 0:.3f} | {_by_warning(r)} | "
             f"{r.plans_made}/{r.points} | "
@@ -381,6 +395,7 @@ def run_perception_bench(
             n: RowStats(
                 name=f"{label}, {n})",
                 warn_share=base.untraced.warn_share,
+                overlap_widths=base.divergence.overlap_widths,
                 noise_copies=noise_copies,
             )
             for n in names
@@ -426,6 +441,7 @@ def run_perception_bench(
             n: RowStats(
                 name=f"samples: {Path(samples_dir).name}, {n}",
                 warn_share=base.untraced.warn_share,
+                overlap_widths=base.divergence.overlap_widths,
                 noise_copies=noise_copies,
             )
             for n in names

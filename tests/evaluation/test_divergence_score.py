@@ -7,7 +7,12 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from app.evaluation.divergence_score import score_divergence, switch_points, traces_followed
+from app.evaluation.divergence_score import (
+    meetings_and_partings,
+    score_divergence,
+    switch_points,
+    traces_followed,
+)
 from app.evaluation.ground_truth import SceneGroundTruth
 from tests.evaluation.truth_docs import truth_of_paths
 
@@ -95,3 +100,45 @@ def test_traces_follow_their_cable_only_from_a_true_end_and_to_its_end():
         divergence_points=[],
     )
     assert traces_followed(gt, result) == [True, True, False, False, False]
+
+
+def test_two_traces_meet_and_part_where_they_come_within_the_overlap_distance():
+    """One path runs along y = 200; the other 60 px above it, down onto it from x = 400 to
+    x = 700, and back up. They meet at x = 400 and part at x = 700, each seen from both
+    paths; where the two start side by side (within 3 widths of their ends) is no mark."""
+    xs = np.arange(100.0, 1101.0, 2.0)
+    low = np.stack([xs, np.full_like(xs, 200.0)], axis=1)
+    high = np.stack([xs, np.where((xs >= 400) & (xs <= 700), 200.0, 260.0)], axis=1)
+    marks = meetings_and_partings([low, high], WIDTH, 0.7)
+    assert len(marks) == 4
+    np.testing.assert_allclose(np.sort(marks[:, 0]), [400, 400, 700, 700], atol=WIDTH)
+    # Side by side from their first points: the meeting there lies at their ends.
+    assert len(meetings_and_partings([low, low + [0.0, 3.0]], WIDTH, 0.7)) == 0
+    # Too far apart to overlap anywhere.
+    assert len(meetings_and_partings([low, low + [0.0, 60.0]], WIDTH, 0.7)) == 0
+
+
+def test_a_departure_is_markable_where_its_own_cables_other_trace_parts_from_it():
+    """The switching trace leaves cable 0 at x = 400. The trace from cable 0's other end
+    follows it all the way and parts from the switching trace there: the departure leaves a
+    mark in the traces, and its cable's other trace went right. Without that trace, only the
+    trace of cable 1 meets the switching trace, at x = 430 on cable 1, too far to mark the
+    departure, and the cable's other trace is missing."""
+    gt = _truth()
+    switching = SimpleNamespace(path=_switching_trace())
+    back = SimpleNamespace(path=np.array(_line(200.0), np.float64)[::-1].copy())
+    one = SimpleNamespace(path=np.array(_line(260.0), np.float64))
+    with_partner = SimpleNamespace(traces=[switching, back, one], divergence_points=[])
+    score = score_divergence(gt, with_partner, overlap_widths=0.7)
+    assert score.departures == 1 and score.caught == 0
+    assert score.markable_flags == (True,) and score.partner_wrong_flags == (False,)
+    alone = SimpleNamespace(traces=[switching, one], divergence_points=[])
+    score = score_divergence(gt, alone, overlap_widths=0.7)
+    assert score.markable_flags == (False,) and score.partner_wrong_flags == (True,)
+    # A point at the departure marks it, whatever the traces show.
+    pointed = SimpleNamespace(
+        traces=[switching, one], divergence_points=[SimpleNamespace(xy=(400.0, 200.0))]
+    )
+    assert score_divergence(gt, pointed, overlap_widths=0.7).markable_flags == (True,)
+    # Without the overlap distance the bound is not worked out.
+    assert score_divergence(gt, alone).markable_flags == ()
