@@ -147,9 +147,10 @@ def _own_cable(gt: SceneGroundTruth, start: np.ndarray, r_start: float) -> tuple
 
 def _followed(
     gt: SceneGroundTruth, trace_path: np.ndarray, r_start: float
-) -> tuple[int, np.ndarray, float, float] | None:
-    """For a trace starting at a true cable end: (that cable's index, its path as the trace
-    ran along it, its length, the length the trace followed); None for any other trace."""
+) -> tuple[tuple[int, bool], np.ndarray, float, float] | None:
+    """For a trace starting at a true cable end: (that end, as :func:`_own_cable` gives it;
+    the cable's path as the trace ran along it, its length, the length the trace followed);
+    None for any other trace."""
     if len(trace_path) < 2:
         return None
     own = _own_cable(gt, trace_path[0], r_start)
@@ -159,7 +160,7 @@ def _followed(
     true_path = gt.cables[k].path[::-1] if rev else gt.cables[k].path
     length = float(np.linalg.norm(np.diff(true_path, axis=0), axis=1).sum())
     followed = followed_length(true_path, trace_path, gt.cable_width_px, gt.px_per_cm)
-    return k, true_path, length, followed
+    return own, true_path, length, followed
 
 
 def follow_outcomes(
@@ -179,8 +180,8 @@ def follow_outcomes(
             followed_flags.append(False)
             ends.append(None)
             continue
-        _, true_path, length, followed = found
-        ends.append(_own_cable(gt, path[0], r_start))
+        own, true_path, length, followed = found
+        ends.append(own)
         followed_flags.append(followed >= FULL_FRACTION * length)
         if not followed_flags[-1]:
             wrong.append((len(ends) - 1, true_path, path, _point_at_length(true_path, followed)))
