@@ -7,10 +7,10 @@ max_steps: 10
 # an episode also ends where the traces explain the picture: at most this share of its
 # cable on no trace (app/perception/untraced.py) and no object hiding a cable, even with pairs
 # left unresolved. 0 turns it off: the paper's rule alone, resolved pairs or T_max.
-# Measured in the simulated cell (README, "When to stop"): over 60 trials it was not picked on
-# (seeds 23 and 24 and 27 without objects, 26 with them), 0.005 ended 4.1 points higher a
-# trial on average than the paper's rule alone (-0.4, +4.3 and +12.8 by set), after a fifth
-# to a third of the primitives, in a third of the time or less [0..1]
+# Measured in the simulated cell (README, "When to stop"): over 96 trials it was not picked on
+# (seeds 23, 24, 27 and 29 without objects, 26 and 30 with them), 0.005 ended 2.5 points
+# higher a trial on average than the paper's rule alone (-0.4, +4.3, +12.8, -1.5 and +2.6 by
+# set), after a sixth to about half of the primitives, in far less time [0..1]
 explained_max_untraced_share: 0.005
 # two primitives closer than this are at the same place [0.5..50]
 same_place_widths: 8.0
