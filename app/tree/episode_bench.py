@@ -157,6 +157,10 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             s.action.primitive.value if s.action and s.action.primitive else None
             for s in result.steps
         ],
+        # wall seconds of each step: the primitive before it (none for the first), its image
+        # and perception; an episode ended at step k took about the first k + 1 of these and
+        # the way home (so an end rule can be timed from the records)
+        wall_s_by_step=[round(s.wall_s, 3) for s in result.steps],
     )
     return row
 

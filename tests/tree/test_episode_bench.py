@@ -122,7 +122,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     }
     connectors = [Connector(k, tuple(xy), None, None, 1.0) for k, xy in ends.items()]
 
-    def step(index, percent, pairs, primitive, untraced=0.0, points=0):
+    def step(index, percent, pairs, primitive, untraced=0.0, points=0, wall=1.0):
         cables = [SimpleNamespace(resolved=True, connectors=p) for p in pairs]
         cables.append(SimpleNamespace(resolved=False, connectors=(2, None)))
         stops = [StopReason.CONNECTOR] * 3 + [StopReason.LOST]
@@ -137,12 +137,12 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
         )
         action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
-        return StepRecord(index, None, result, score, action, "", 1.0)
+        return StepRecord(index, None, result, score, action, "", wall)
 
     steps = [
-        step(0, 60.0, [(0, 1)], Primitive.PUSH, untraced=0.08, points=2),
-        step(1, 75.5, [(0, 1), (2, 3)], Primitive.DILATION, untraced=0.01, points=1),
-        step(2, 70.0, [(0, 3)], None),
+        step(0, 60.0, [(0, 1)], Primitive.PUSH, untraced=0.08, points=2, wall=0.4),
+        step(1, 75.5, [(0, 1), (2, 3)], Primitive.DILATION, untraced=0.01, points=1, wall=2.25),
+        step(2, 70.0, [(0, 3)], None, wall=1.5),
     ]
     scene = {"cables": 2, "crossings": 12, "tangential_crossings": 2}
 
@@ -165,6 +165,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     assert row["points_by_step"] == [2, 1, 0]
     assert row["paired_share_by_step"] == [0.5, 1.0, 0.5]
     assert row["connector_end_share_by_step"] == [0.75, 0.75, 0.75]
+    assert row["wall_s_by_step"] == [0.4, 2.25, 1.5]
     assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
     assert row["ended_resolved_wrong"] is False
     json.dumps(row)
