@@ -33,7 +33,11 @@ def test_bench_prints_one_row_per_tier_and_writes_json(tmp_path):
         assert sum(right for right, _ in ends.values()) + r["departures"] <= sum(
             n for _, n in ends.values()
         )
+        # What any comparison of the traces could catch includes what the points caught.
+        assert r["caught"] <= r["markable"] <= r["departures"]
+        assert 0 <= r["partner_wrong"] <= r["departures"]
     assert "traces that follow their cable, by how they ended" in table
+    assert "departures near two traces meeting or parting" in table
 
 
 def test_bench_wild_style_and_a_missing_samples_folder(tmp_path):
