@@ -19,6 +19,9 @@ the gated pybullet backend, and the scene is captured, traced and scored again. 
   is read for this and for the score only);
 - whether perception still reports a divergence point within ``POINT_NEAR_WIDTHS`` measured
   widths of the push's path (what the tree would see);
+- whether the pushed point marks a departure (issue 3's catch: it lies within
+  ``CATCH_WIDTHS`` widths of where one of the first image's traces left its true cable), so
+  that pushes at points that mark a real mistake and at false points compare apart;
 - the scene's crossings and tangential crossings (of the true centrelines), before and after:
   whether the push left the scene simpler or harder for the next image;
 - the cables' largest displacement near the push's path, farther, and far away
@@ -45,6 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from app.errors import TraceError
+from app.evaluation.divergence_score import CATCH_WIDTHS, departures
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.metric import resample_polyline
 from app.perception.pipeline import PerceptionResult
@@ -98,6 +102,9 @@ class PushRecord:
     crossings_before: int
     tangential_before: int
     wall_s: float
+    # the pushed point lies within CATCH_WIDTHS widths of a departure of the first image's
+    # traces (issue 3's catch; False for a false point)
+    marks_departure: bool = False
     # after the push (None when it was not planned)
     percent_after: float | None = None
     side_by_side_after_widths: float | None = None
@@ -143,6 +150,15 @@ def side_by_side_widths(
     return float(np.mean(lengths))
 
 
+def marks_a_departure(gt: SceneGroundTruth, result: PerceptionResult, k: int) -> bool:
+    """Whether divergence point ``k`` of ``result`` lies within ``CATCH_WIDTHS`` widths of
+    where one of its traces left its true cable
+    (:func:`app.evaluation.divergence_score.departures`)."""
+    xy = np.asarray(result.divergence_points[k].xy, np.float64)
+    reach = CATCH_WIDTHS * gt.cable_width_px
+    return any(float(np.linalg.norm(d.point - xy)) <= reach for d in departures(gt, result))
+
+
 def point_still_near(result: PerceptionResult, push_path_px: np.ndarray) -> bool:
     """Whether ``result`` has a divergence point within ``POINT_NEAR_WIDTHS`` of the path."""
     points = np.array([d.xy for d in result.divergence_points], np.float64).reshape(-1, 2)
@@ -155,7 +171,9 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
     (mean, standard deviation, and how many pushes raised or lowered it by more than
     ``CHANGE_POINTS``); side-by-side length before and after; the share of pushes after which
     a point is still near; the scene's crossings and tangential crossings before and after;
-    mean displacements; wall seconds per push (:func:`app.tree.bench_cell.tier_summary`)."""
+    mean displacements; wall seconds per push (:func:`app.tree.bench_cell.tier_summary`); and
+    the change in percent correct of the pushes at points that mark a departure and at false
+    points, each with its count."""
     rows = []
     for tier in tiers:
         mine, ran, shared = tier_summary(records, tier, CHANGE_POINTS)
@@ -177,9 +195,21 @@ def summarise(records: Sequence[PushRecord], tiers: Sequence[str]) -> list[dict[
                 "tangential_after": mean_or_none(
                     [r.tangential_after for r in ran if r.tangential_after is not None]
                 ),
+                **_change_by_mark(ran),
             }
         )
     return rows
+
+
+def _change_by_mark(ran: Sequence[PushRecord]) -> dict[str, Any]:
+    """The mean change in percent correct of the pushes that ran, at points that mark a
+    departure and at false points, and how many of each."""
+    out: dict[str, Any] = {}
+    for key, marked in (("at_departure", True), ("at_false_point", False)):
+        mine = [r for r in ran if r.marks_departure is marked and r.percent_after is not None]
+        out[f"change_{key}"] = mean_or_none([r.percent_after - r.percent_before for r in mine])
+        out[f"pushes_{key}"] = len(mine)
+    return out
 
 
 def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
@@ -195,9 +225,10 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
         "point still near",
         "crossings (tangential): before → after",
         "moved mm: <3 / 3-10 / >10 cm",
+        "change at points that mark a departure (pushes) / at false points (pushes)",
         "wall s/push",
     ]
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 10) + "|"]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] + ["---:"] * 11) + "|"]
     for r in rows:
         change, near, moved = shared_cells(r)
         cells = [
@@ -212,6 +243,8 @@ def push_bench_markdown(rows: Sequence[dict[str, Any]]) -> str:
             f"{fmt(r['crossings_before'])} ({fmt(r['tangential_before'])}) → "
             f"{fmt(r['crossings_after'])} ({fmt(r['tangential_after'])})",
             moved,
+            f"{fmt(r['change_at_departure'])} ({r['pushes_at_departure']}) / "
+            f"{fmt(r['change_at_false_point'])} ({r['pushes_at_false_point']})",
             fmt(r["wall_s"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -248,6 +281,7 @@ class _Pushes(SinglePrimitive[PushPlan, PushRecord]):
             side_by_side_before_widths=side_by_side_widths(gt0, pair, path) if pair else 0.0,
             crossings_before=gt0.crossings,
             tangential_before=gt0.tangential_crossings,
+            marks_departure=marks_a_departure(gt0, start.result, k),
         )
         skill = DivergencePush(cell.kin, self.config.robot).plan(plan, cell.projection)
         if not skill.ok:

@@ -10,6 +10,7 @@ import pytest
 from app.tree.push_bench import (
     PushBenchError,
     PushRecord,
+    marks_a_departure,
     nearest_two_cables,
     point_still_near,
     push_bench_markdown,
@@ -77,7 +78,24 @@ def test_a_point_is_still_near_only_within_four_measured_widths_of_the_path():
     assert not point_still_near(SimpleNamespace(divergence_points=[], cable_width_px=W), path)
 
 
-def _record(tier, before, after, planned=True, side=(10.0, 4.0), near=True):
+def test_a_pushed_point_marks_a_departure_only_within_three_widths_of_it():
+    """Cable 0 (y = 300) and cable 1 (y = 380, 10 widths away) are traced; the trace from
+    cable 0's start leaves it at x = 700 for cable 1. A point at that place marks the
+    departure, one 4 widths on along cable 0 does not, nor one on the other cable's trace."""
+    xs = np.arange(100.0, 1501.0, 2.0)
+    zero = np.stack([xs, np.full_like(xs, 300.0)], axis=1)
+    one = np.stack([xs, np.full_like(xs, 380.0)], axis=1)
+    gt = truth_of_paths([zero, one], W, (1700, 600))
+    wrong = np.concatenate([zero[xs <= 700.0], one[xs > 720.0]])
+    points = [(700.0, 300.0), (700.0 + 4 * W, 300.0), (1200.0, 380.0)]
+    result = SimpleNamespace(
+        traces=[SimpleNamespace(path=wrong), SimpleNamespace(path=one.copy())],
+        divergence_points=[SimpleNamespace(xy=xy) for xy in points],
+    )
+    assert [marks_a_departure(gt, result, k) for k in range(3)] == [True, False, False]
+
+
+def _record(tier, before, after, planned=True, side=(10.0, 4.0), near=True, marks=False):
     return PushRecord(
         tier=tier,
         seed=1,
@@ -97,12 +115,13 @@ def _record(tier, before, after, planned=True, side=(10.0, 4.0), near=True):
         tangential_after=2 if planned else None,
         moved_mm=(20.0, 10.0, 2.0) if planned else None,
         wall_s=10.0,
+        marks_departure=marks,
     )
 
 
 def test_the_summary_counts_raised_and_lowered_and_leaves_out_unplanned_pushes():
     records = [
-        _record("3", 80.0, 90.0),
+        _record("3", 80.0, 90.0, marks=True),
         _record("3", 80.0, 60.0, near=False),
         _record("3", 80.0, 80.5, side=(6.0, 6.0)),
         _record("3", 80.0, None, planned=False),
@@ -117,12 +136,17 @@ def test_the_summary_counts_raised_and_lowered_and_leaves_out_unplanned_pushes()
     assert row["moved_mm"] == [20.0, 10.0, 2.0]
     assert (row["crossings_before"], row["crossings_after"]) == (30.0, 24.0)
     assert (row["tangential_before"], row["tangential_after"]) == (3.0, 2.0)
+    # one push at a point that marks a departure, two at false points (the unplanned one aside)
+    assert (row["pushes_at_departure"], row["pushes_at_false_point"]) == (1, 2)
+    assert row["change_at_departure"] == pytest.approx(10.0)
+    assert row["change_at_false_point"] == pytest.approx((-20.0 + 0.5) / 2)
     table = push_bench_markdown(summarise(records, ["3", "4"]))
     lines = [
         line for line in table.splitlines() if line.startswith("| 3") or line.startswith("| 4")
     ]
     assert "3 / 4" in lines[0] and "1 / 1" in lines[0] and "67%" in lines[0]
     assert "30.0 (3.0) → 24.0 (2.0)" in lines[0]
+    assert "10.0 (1) / -9.8 (2)" in lines[0]
     assert "0 / 0" in lines[1] and "–" in lines[1]  # a tier without pushes
 
 
