@@ -45,6 +45,9 @@ class EgmPeer:
         #: how many answers each cycle brought (a PC that catches up in a burst sends many)
         self.answers_per_cycle: list[int] = []
         self.sensor_seqnos: list[int] = []
+        #: for each answer, the newest sequence number the peer had sent when it read it: the
+        #: answer was to that packet or an earlier one
+        self.read_after_seqnos: list[int] = []
         self.sessions = 0
         self.packets_sent = 0
         self.lose: set[int] = set()
@@ -59,6 +62,11 @@ class EgmPeer:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+
+    @property
+    def last_seqno(self) -> int:
+        """The newest sequence number sent (before the first packet: the one before it)."""
+        return self._seqno
 
     @property
     def in_session(self) -> bool:
@@ -132,6 +140,7 @@ class EgmPeer:
             speed = [*sensor.speedRef.joints.joints, *sensor.speedRef.externalJoints.joints]
             self.speeds.append(np.array(speed) if len(speed) == 7 else np.full(7, np.nan))
             self.sensor_seqnos.append(int(sensor.header.seqno))
+            self.read_after_seqnos.append(self._seqno)
             if not self.frozen:
                 with self._lock:
                     self.joints_deg = target.copy()

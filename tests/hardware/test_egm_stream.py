@@ -206,13 +206,19 @@ def test_each_target_carries_its_speed(stream, peer):
 
 
 def test_the_start_is_held_through_the_ramp_in():
+    """0.1 s of hold is 25 controller cycles, counted by the controller's sequence numbers:
+    every answer to one of the first 25 packets after the stream's first is the start, however
+    many of them this machine, loaded, left unanswered."""
     s = EgmArmStream("left", 0, settings(hold_start_s=0.1), MAX_STEP, 0.004)
     p = EgmPeer(s.port, START)
+    first = p.last_seqno + 1  # the session's first packet; the stream's first is it or later
     try:
         report = run(s, p, ramp())
         assert report.outcome.ok
         got = np.vstack(p.received)
-        assert np.allclose(got[:25], START)
+        held = np.array(p.read_after_seqnos) <= first + 25
+        assert held.sum() >= 5  # the peer read answers within the hold
+        assert np.allclose(got[held], START)
         assert not np.allclose(got[30], START)
     finally:
         p.close()
