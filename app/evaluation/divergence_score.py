@@ -42,6 +42,7 @@ from app.evaluation.metric import (
     resample_polyline,
     start_radius_px,
 )
+from app.perception.flag_runs import true_runs
 from app.perception.pipeline import PerceptionResult
 
 CATCH_WIDTHS = 3.0
@@ -231,10 +232,8 @@ def meetings_and_partings(
             if j == i:
                 continue
             dist, nearest = tree.query(path, distance_upper_bound=tol)
-            near = np.concatenate([[0], np.isfinite(dist).astype(np.int8), [0]])
-            edges = np.flatnonzero(np.diff(near))
-            for first, stop in zip(edges[::2], edges[1::2], strict=True):
-                for k in (int(first), int(stop) - 1):
+            for first, stop in true_runs(np.isfinite(dist)):
+                for k in (first, stop - 1):
                     if inside(i, k) and inside(j, int(nearest[k])):
                         out.append(path[k])
     return np.array(out, np.float64).reshape(-1, 2)

@@ -92,8 +92,9 @@ class RowStats:
     markable: int = 0
     # departures of a trace whose cable's other trace went wrong too (or was not traced)
     partner_wrong: int = 0
-    # the analysis's overlap distance, widths (divergence.overlap_widths)
-    overlap_widths: float = 0.7
+    # the analysis's overlap distance, widths (divergence.overlap_widths); None: the
+    # departures any comparison of the traces could catch are not counted
+    overlap_widths: float | None = None
     # departures by the crossing angle where they happen, in the bins of departure_angles
     departure_angle_counts: list[int] = field(default_factory=lambda: [0] * len(BIN_NAMES))
     # of those, the ones a divergence point catches

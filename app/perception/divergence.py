@@ -67,6 +67,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from app.config import DivergenceConfig
+from app.perception.flag_runs import true_runs
 from app.perception.pairing import CableResult
 from app.perception.types import Trace
 
@@ -126,17 +127,10 @@ class _PathIndex:
         return self._trees[key][1]
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """[start, end) index ranges of the True runs of ``flags``."""
-    padded = np.concatenate([[False], flags, [False]])
-    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
-
-
 def _first_departure(near: np.ndarray, min_run: int) -> int | None:
     """Index of the last overlapping point of the overlap that starts the path; None when the
     path does not start on the other one or never leaves it."""
-    runs = _runs(near)
+    runs = true_runs(near)
     if not runs or runs[0][0] > min_run or runs[0][1] >= len(near):
         return None
     return runs[0][1] - 1
@@ -144,7 +138,7 @@ def _first_departure(near: np.ndarray, min_run: int) -> int | None:
 
 def _last_arrival(near: np.ndarray, min_run: int) -> int | None:
     """Index of the first overlapping point of the overlap that ends the path."""
-    runs = _runs(near)
+    runs = true_runs(near)
     if not runs or runs[-1][1] < len(near) - min_run or runs[-1][0] == 0:
         return None
     return runs[-1][0]
@@ -235,7 +229,7 @@ def find_divergence_points(
             for j, near in overlaps.items():
                 if len(traces[j].path) < 2:
                     continue
-                runs = [r for r in _runs(near) if r[1] - r[0] >= min_run]
+                runs = [r for r in true_runs(near) if r[1] - r[0] >= min_run]
                 if runs:
                     longest = max(runs, key=lambda r: r[1] - r[0])
                     ranked.append((longest[1] - longest[0], j, longest))
@@ -292,7 +286,7 @@ def _contacts(
             if j in cab.traces or len(other.path) < 2:
                 continue
             dist = index.distance(path, other.path, reach)
-            for s, e in _runs(np.isfinite(dist)):
+            for s, e in true_runs(np.isfinite(dist)):
                 if s < 2 * min_run or e > len(path) - 2 * min_run:
                     continue
                 if np.median(dist[s:e]) < 0.5 * overlap:
@@ -337,11 +331,11 @@ def _partings(
     joins: list[tuple[int, int]] = []
     for m, flags in overlaps.items():
         covered |= flags
-        joins.extend((s, m) for s, e in _runs(flags) if s > 0 and e - s >= run_len)
+        joins.extend((s, m) for s, e in true_runs(flags) if s > 0 and e - s >= run_len)
     out = []
     for j, flags in overlaps.items():
         other = traces[j].path
-        for s, e in _runs(flags):
+        for s, e in true_runs(flags):
             k = e - 1  # the last point the two share
             if e - s < run_len or not min_run <= k < len(path) - min_run:
                 continue

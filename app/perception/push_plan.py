@@ -42,6 +42,7 @@ from skimage.graph import MCP_Geometric
 
 from app.config import PlanConfig
 from app.perception.cable_distance import CableDistance, NoPlan
+from app.perception.flag_runs import true_runs
 
 logger = logging.getLogger(__name__)
 
@@ -245,11 +246,10 @@ def _densify(vertices: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]
     return np.vstack([pts, vertices[-1:]]), index
 
 
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """Inclusive [first, last] index ranges of the True runs of ``flags``."""
-    padded = np.concatenate([[False], flags, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(padded))
-    return [(int(s), int(e) - 1) for s, e in zip(edges[::2], edges[1::2], strict=True)]
+def _contact(low: np.ndarray) -> tuple[int, int]:
+    """The inclusive [first, last] index range of the first run of ``low``."""
+    first, stop = true_runs(low)[0]
+    return first, stop - 1
 
 
 def _rises(clearance: np.ndarray, tol: float) -> np.ndarray:
@@ -275,7 +275,7 @@ def valid_end(
     if not allowed[: through + 1].all() or low[0]:
         return None
     if low[through]:
-        runs = _runs(low[: through + 1])
+        runs = true_runs(low[: through + 1])
         if len(runs) != 1:
             return None
         back = clearance[runs[0][0] : through + 1][::-1]
@@ -474,7 +474,7 @@ class _PushSearch:
             angle_rad=float(np.arctan2(u[1], u[0])),
             path=path,
             through_index=through,
-            contact=_runs(low)[0] if low[through] else None,
+            contact=_contact(low) if low[through] else None,
             start_clearance_px=float(clearance[0]),
             min_clearance_px=float(clearance[~low].min()),
             gripper_clearance_px=self.d_safe,

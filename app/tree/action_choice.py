@@ -283,7 +283,7 @@ def _drop_spots(
     for (x, y), r in taken:
         cv2.circle(blocked, (round(x * scale), round(y * scale)), round(r * scale), 1, -1)
     free = cv2.distanceTransform((blocked == 0).astype(np.uint8), cv2.DIST_L2, 5) / scale
-    radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
+    radius = _footprint_radius_px(obj)
     need = radius + cfg.drop_clearance_widths * max(result.cable_width_px, 1.0)
     ws = robot_cfg.workspace
     best: dict[str | None, tuple[float, tuple[float, float]] | None] = dict.fromkeys((None, *ARMS))
@@ -306,6 +306,11 @@ def _drop_spots(
                 if kept is None or room > kept[0]:
                     best[key] = (room, (u, v))
     return {key: None if kept is None else kept[1] for key, kept in best.items()}
+
+
+def _footprint_radius_px(obj: SceneObject) -> float:
+    """Half the diagonal of ``obj``'s outline: the circle it covers however it is turned."""
+    return 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
 
 
 def _short_side_m(projection: TableProjection, obj: SceneObject) -> float:
@@ -361,7 +366,7 @@ def declutter_targets(
                 Refusal(Primitive.DECLUTTER, xy, f"no free spot to put object {obj.id} down")
             )
             continue
-        radius = 0.5 * float(np.hypot(obj.short_side_px, obj.long_side_px))
+        radius = _footprint_radius_px(obj)
         taken.extend((drops[a], radius) for a in ARMS if drops[a] is not None)
         targets.append(
             DeclutterTarget(
