@@ -101,7 +101,12 @@ def cmd_trace(args: argparse.Namespace) -> int:
     if result.draw_untraced_shares:
         shares = ", ".join(f"{100 * v:.1f}%" for v in result.draw_untraced_shares)
         which = "the image itself" if result.draw == 0 else f"noisy copy {result.draw}"
-        lines.append(f"redraws: kept {which} (untraced cable per draw: {shares})")
+        counts = (
+            f"; backward disagreements {', '.join(map(str, result.draw_disagreements))}"
+            if result.draw_disagreements
+            else ""
+        )
+        lines.append(f"redraws: kept {which} (untraced cable per draw: {shares}{counts})")
     if result.second_tries:
         first, last = result.second_tries[0].before, result.second_tries[-1].after
         lines.append(

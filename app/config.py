@@ -276,6 +276,24 @@ class RedrawConfig:
     )
     noise_grey_levels: float = bounded(0.1, 20.0, "the copies' Gaussian noise, grey levels")
     seed: int = bounded(0, 2**31 - 1, "the copies' noise comes from this seed")
+    tie_share: float = bounded(
+        0.0,
+        1.0,
+        "draws whose untraced share is within this of the least are tied, and of those the one "
+        "with the fewest backward disagreements is kept (0: exact ties only)",
+    )
+    backward_check: bool = field(
+        metadata={
+            "doc": "break ties by the junction guide asked along the traces run backwards "
+            "(needs the guide; false: the earliest tied draw)"
+        }
+    )
+    disagreement_deg: float = bounded(
+        0.0, 90.0, "the guide's best heading this far from the reversed trace's way disagrees"
+    )
+    disagreement_ratio: float = bounded(
+        1.0, 1000.0, "... when it is at least this many times as probable as that way"
+    )
 
 
 @dataclass(frozen=True)

@@ -191,15 +191,28 @@ untraced:
 
 redraws:
   # The answer drawn again from copies of the image with a little seeded noise, keeping the
-  # draw that leaves the least cable untraced: about 2-3 points more per tier for 5-6 times
-  # the time with 4 copies (docs/MEASUREMENTS.md, "Redraws"). Off by default: the closed loop's steps would
-  # take that much longer.
+  # draw that leaves the least cable untraced (ties below): about 2-3 points more per tier
+  # for 5-6 times the time with 4 copies (docs/MEASUREMENTS.md, "Redraws"). Off by default:
+  # the closed loop's steps would take that much longer.
   # noisy copies traced besides the image (0: off) [0..16]
   copies: 0
   # the copies' noise, grey levels (2: a change no one can see) [0.1..20]
   noise_grey_levels: 2.0
   # the copies' noise comes from this seed [0..2147483647]
   seed: 0
+  # draws whose untraced share is within this of the least one are tied (0.5%, the closed
+  # loop's "explained"); most ties are between draws that leave nothing untraced [0..1]
+  tie_share: 0.005
+  # of tied draws, keep the one where the junction guide, asked along every trace run
+  # backwards, would have gone elsewhere at the fewest places (app/perception/backward_check.py;
+  # docs/MEASUREMENTS.md, "Redraws"). Needs the guide (tracer.junction_guide_weight > 0);
+  # false: the earliest tied draw
+  backward_check: true
+  # a place disagrees where the guide's best heading lies more than this from the way the
+  # reversed trace goes on [0..90]
+  disagreement_deg: 15.0
+  # ... and is at least this many times as probable as that way [1..1000]
+  disagreement_ratio: 3.0
 
 second_tries:
   # Where two traces went apart, each is traced again along the other branch there, and the

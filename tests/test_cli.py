@@ -321,9 +321,10 @@ def test_trace_with_redraws_says_which_draw_it_kept(
 ) -> None:
     code, out, err = trace_in_process(capsys, inputs.scene, tmp_path / "r", "--redraws", "1")
     assert code == 0, err
-    assert "redraws: kept" in out
+    assert "redraws: kept" in out and "backward disagreements" in out
     doc = json.loads((tmp_path / "r" / "traces.json").read_text(encoding="utf-8"))
     assert doc["redraws"]["kept"] in (0, 1) and len(doc["redraws"]["untraced_shares"]) == 2
+    assert len(doc["redraws"]["backward_disagreements"]) == 2
 
 
 def test_trace_of_a_coloured_picture_says_how_it_was_seen(

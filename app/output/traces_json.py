@@ -196,7 +196,10 @@ def _redraws(result: PerceptionResult) -> dict:
     if not result.draw_untraced_shares:
         return {}
     shares = [_r(v, 4) for v in result.draw_untraced_shares]
-    return {"redraws": {"kept": result.draw, "untraced_shares": shares}}
+    doc = {"kept": result.draw, "untraced_shares": shares}
+    if result.draw_disagreements:
+        doc["backward_disagreements"] = list(result.draw_disagreements)
+    return {"redraws": doc}
 
 
 def write_traces(result: PerceptionResult, image_name: str, path: str | Path) -> None:

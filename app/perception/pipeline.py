@@ -4,7 +4,9 @@ and the foreground objects lying on the cables, with the traces each one hides.
 
 This is the only entry point the CLI and (later) the behaviour tree call for perception. It uses
 the image alone. With ``redraws.copies`` set, it traces noisy copies of the image too and keeps
-the draw that leaves the least cable untraced (app/perception/redraws.py); with
+the draw that leaves the least cable untraced, and of draws tied on that, the one the junction
+guide, asked along the traces run backwards, disagrees with least (app/perception/redraws.py,
+backward_check.py); with
 ``second_tries.passes`` set, it traces again along the other branch at each divergence point and
 keeps what makes the answer explain more of the picture (app/perception/second_tries.py).
 """
@@ -19,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.config import PerceptionConfig
+from app.perception.backward_check import backward_check
 from app.perception.cable_distance import (
     CableDistance,
     NoPlan,
@@ -85,6 +88,9 @@ class PerceptionResult:
     # With redraws (app/perception/redraws.py): every draw's untraced share, the image's own
     # first, and which draw this result is (0: the image itself). Empty without redraws.
     draw_untraced_shares: tuple[float, ...] = ()
+    # ... and every draw's backward disagreements (app/perception/backward_check.py), empty
+    # when ties were not broken by them
+    draw_disagreements: tuple[int, ...] = ()
     draw: int = 0
     # The kept second tries along the other branch at divergence points
     # (app/perception/second_tries.py), in the order they were kept.
@@ -123,15 +129,37 @@ def perceive(
         noisy = noisy_copy(rgb, cfg.redraws.noise_grey_levels, copy_seed(cfg.redraws.seed, copy))
         draws.append(_perceive_once(noisy, cfg, starts, method))
     shares = tuple(d.untraced.share for d in draws)
-    k = kept_draw(shares)
+    counts: tuple[int, ...] = ()
+    if cfg.redraws.backward_check and cfg.tracer.junction_guide_weight > 0:
+        # read over the image itself, whichever copy a draw was traced on
+        guide = load_junction_model(cfg.tracer)
+        counts = tuple(
+            backward_check(
+                draws[0].segmentation,
+                d.traces,
+                guide,
+                cfg.redraws.disagreement_deg,
+                cfg.redraws.disagreement_ratio,
+            ).disagreements
+            for d in draws
+        )
+    k = kept_draw(shares, counts or None, cfg.redraws.tie_share)
     kept = draws[k]
     timing = dict(kept.timing_s)
     # total and per cable are all the draws' (what the answer cost); the stages' times stay the
     # kept draw's own
     timing["total"] = time.perf_counter() - t0
     timing["per_cable"] = timing["total"] / max(1, kept.estimated_cables)
-    logger.info("redraws: kept draw %d of %d (untraced shares %s)", k, len(draws), shares)
-    return replace(kept, timing_s=timing, draw_untraced_shares=shares, draw=k)
+    logger.info(
+        "redraws: kept draw %d of %d (untraced shares %s, backward disagreements %s)",
+        k,
+        len(draws),
+        shares,
+        counts,
+    )
+    return replace(
+        kept, timing_s=timing, draw_untraced_shares=shares, draw_disagreements=counts, draw=k
+    )
 
 
 def _perceive_once(

@@ -5,7 +5,11 @@ no one can see, move its percent correct by about ten points per scene (docs/MEA
 "The closed loop"). So one answer is one draw from a spread. With ``redraws.copies`` K > 0 the
 pipeline traces the image K more times, each from a copy with ``noise_grey_levels`` of seeded
 Gaussian noise added, and keeps the draw that leaves the least of the picture's cable on no
-trace (:mod:`app.perception.untraced`); on a tie the earliest, the image itself first.
+trace (:mod:`app.perception.untraced`). Draws within ``tie_share`` of the least share are tied
+(most ties are between draws that leave nothing untraced), and of those it keeps the one where
+the junction guide, asked along the traces run backwards over the image itself, would have gone
+elsewhere at the fewest places (:mod:`app.perception.backward_check`); then the least share,
+then the earliest, the image itself first.
 
 Of what a result can tell about itself, the untraced share is the signal that follows its
 percent correct across the draws of one scene (a draw that explains more of the picture's
@@ -38,8 +42,19 @@ def copy_seed(seed: int, copy: int) -> int:
     return int(seed) * 1_000_003 + int(copy)
 
 
-def kept_draw(untraced_shares: Sequence[float]) -> int:
-    """The index of the draw to keep: the least untraced share, the earliest on a tie."""
+def kept_draw(
+    untraced_shares: Sequence[float],
+    disagreements: Sequence[int] | None = None,
+    tie_share: float = 0.0,
+) -> int:
+    """The index of the draw to keep. Draws whose untraced share is within ``tie_share`` of the
+    least are tied; of those, the one with the fewest ``disagreements`` (the backward check's,
+    one count per draw, when given), then the least share, then the earliest."""
     if not untraced_shares:
         raise ValueError("no draw to choose from")
-    return min(range(len(untraced_shares)), key=lambda i: (untraced_shares[i], i))
+    if disagreements is not None and len(disagreements) != len(untraced_shares):
+        raise ValueError("one disagreement count per draw")
+    least = min(untraced_shares)
+    tied = [i for i, s in enumerate(untraced_shares) if s <= least + tie_share]
+    count = disagreements if disagreements is not None else [0] * len(untraced_shares)
+    return min(tied, key=lambda i: (count[i], untraced_shares[i], i))
