@@ -192,8 +192,9 @@ untraced:
 redraws:
   # The answer drawn again from copies of the image with a little seeded noise, keeping the
   # draw that leaves the least cable untraced (ties below): about 2-3 points more per tier
-  # for 5-6 times the time with 4 copies (docs/MEASUREMENTS.md, "Redraws"). Off by default:
-  # the closed loop's steps would take that much longer.
+  # for 5-6 times the time with 4 copies (docs/MEASUREMENTS.md, "Redraws"). Off by default
+  # here (`trace --redraws K` turns it on for one picture); the closed loop has its own
+  # setting, robot_config/tree.yaml's redraws (4), which replaces copies there.
   # noisy copies traced besides the image (0: off) [0..16]
   copies: 0
   # the copies' noise, grey levels (2: a change no one can see) [0.1..20]

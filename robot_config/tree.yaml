@@ -12,6 +12,15 @@ max_steps: 10
 # higher a trial on average than the paper's rule alone (-0.4, +4.3, +12.8, -1.5 and +2.6 by
 # set), after a sixth to about half of the primitives, in far less time [0..1]
 explained_max_untraced_share: 0.005
+# each step's picture is traced with this many noisy copies too (2 grey levels of seeded
+# noise), and the draw that leaves the least cable untraced is kept, ties broken by the
+# junction guide asked along the traces run backwards (perception's redraws, README
+# "Redraws"; in the closed loop this replaces perception's redraws.copies, for the one-way
+# baseline too). Each step's perception takes about five times as long; in the simulated
+# cell over 52 trials of seeds 29, 30 and 35 the episodes ended 3.1 points higher on average
+# (+3.7, +2.1 and +2.9 by set), most of them at their first picture (README, "When to
+# stop"). 0: each picture traced once [0..16]
+redraws: 4
 # two primitives closer than this are at the same place [0.5..50]
 same_place_widths: 8.0
 # a primitive runs at most this often at the same place, and never again there once a run

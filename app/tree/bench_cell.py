@@ -137,7 +137,7 @@ def run_and_observe(
     on_table = np.array([cell.projection.pixel_to_table(q) for q in path_px])
     moved = displacement_by_distance(points0, points1, on_table)
     image = cell.backend.capture_image()
-    result = perceive(image, config.perception)
+    result = perceive(image, config.step_perception)
     truth = cell.truth()
     percent = score_scene(truth, [c.path for c in result.cables]).percent_correct
     near, middle, far = (1000.0 * m for m in moved)
@@ -190,7 +190,7 @@ def _scene_records(job: tuple[TrialSpec, SinglePrimitive]) -> list:
     cell = BenchCell(tier, spec.seed, n_cables, config, cell_cfg, camera)
     try:
         image0 = cell.backend.capture_image()
-        result0 = perceive(image0, config.perception)
+        result0 = perceive(image0, config.step_perception)
         gt0 = cell.truth()
         percent0 = score_scene(gt0, [c.path for c in result0.cables]).percent_correct
         start = SceneStart(image0, result0, gt0, percent0)

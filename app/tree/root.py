@@ -44,8 +44,8 @@ from behaviors.terminate_check import TerminateCheck
 
 def _trace_stage(config: TraceConfig) -> BidirectionalTrace:
     if config.method == "one-way":
-        return BidirectionalTrace(config.perception, "one-way", name="One-way trace")
-    return BidirectionalTrace(config.perception)
+        return BidirectionalTrace(config.step_perception, "one-way", name="One-way trace")
+    return BidirectionalTrace(config.step_perception)
 
 
 def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:

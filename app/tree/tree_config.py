@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from app.config import CONFIG_DIR, PerceptionConfig, load_perception_config
@@ -25,6 +25,12 @@ class TreeConfig:
         1.0,
         "an episode also ends when at most this share of the picture's cable lies on no trace "
         "and no object hides a cable (0: only when every pair is resolved)",
+    )
+    redraws: int = bounded(
+        0,
+        16,
+        "each step's picture is traced with this many noisy copies too, the draw that explains "
+        "most of it kept (perception's redraws; in the closed loop this replaces its copies)",
     )
     same_place_widths: float = bounded(
         0.5, 50.0, "two primitives closer than this many cable widths are at the same place"
@@ -65,6 +71,14 @@ class TraceConfig:
     robot: RobotConfig
     tree: TreeConfig
     method: str = "trace"
+
+    @property
+    def step_perception(self) -> PerceptionConfig:
+        """The perception config each step's picture is traced with: the tree's ``redraws``
+        in place of perception's own copies (for either method, so that the ablation's
+        baseline sees the same pictures)."""
+        redraws = replace(self.perception.redraws, copies=self.tree.redraws)
+        return replace(self.perception, redraws=redraws)
 
 
 def load_trace_config(

@@ -8,6 +8,7 @@ import numpy as np
 
 from app.backends.backend import BackendError
 from app.backends.fake_backend import FakeBackend
+from app.robot.kinematics import ARMS
 from app.tree.episode_state import EndReason, Primitive
 from tests.tree.conftest import run_episode, with_tree
 
@@ -207,3 +208,21 @@ def test_two_objects_far_apart_come_off_in_one_step_by_both_arms(trace_cfg, fake
     assert first.primitive is Primitive.DECLUTTER and first.outcome.ok and first.arm == "both"
     assert episode.primitives()["declutter"] >= 1 and episode.both_arms_steps() >= 1
     assert fake.bimanual_motions
+
+
+def test_each_step_is_traced_with_the_tree_s_redraws_for_either_method(trace_cfg, kin, steep_scene):
+    """The tree's ``redraws`` replace perception's own copies in the closed loop: every step's
+    result says how many draws it chose from, and the one-way baseline sees as many."""
+    import dataclasses
+
+    assert trace_cfg.perception.redraws.copies == 0  # perception alone traces once
+    assert trace_cfg.tree.redraws == 4 and trace_cfg.step_perception.redraws.copies == 4
+    assert dataclasses.replace(trace_cfg.step_perception, redraws=trace_cfg.perception.redraws) == (
+        trace_cfg.perception
+    )  # nothing else changes
+    for method, draws in (("trace", 3), ("one-way", 3), ("trace", 1)):
+        config = with_tree(dataclasses.replace(trace_cfg, method=method), redraws=draws - 1)
+        backend = FakeBackend({arm: kin.arm_joints(arm) for arm in ARMS}, image=steep_scene)
+        episode = run_episode(config, backend, kin)
+        shares = [len(s.result.draw_untraced_shares) for s in episode.steps]
+        assert shares == [draws if draws > 1 else 0] * len(episode.steps), (method, draws)
