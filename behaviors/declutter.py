@@ -48,6 +48,8 @@ class Declutter(SkillExecution):
         )
         if choice is None:
             self.bb.set(keys.ACTION, refused(self.bb.get(keys.ACTION), refusals))
+            # no object can come off: the explained-picture end stops waiting for them
+            self.bb.get(keys.MEMORY).untakeable.extend(r.target_xy for r in refusals)
             return None
         self._pending = list(choice.more_targets)
         self._together = None

@@ -25,10 +25,16 @@ class TerminateCheck(py_trees.behaviour.Behaviour):
         self.bb.register_key(key=keys.END, access=Access.WRITE)
 
     def update(self) -> Status:
-        confirmed = self.bb.get(keys.MEMORY).confirmed if self.bb.exists(keys.MEMORY) else ()
+        memory = self.bb.get(keys.MEMORY) if self.bb.exists(keys.MEMORY) else None
+        confirmed = memory.confirmed if memory is not None else ()
         result = self.bb.get(keys.PERCEPTION)
         done, why = is_consistent(result, confirmed)
-        explained, because = is_explained(result, self.cfg.explained_max_untraced_share)
+        explained, because = is_explained(
+            result,
+            self.cfg.explained_max_untraced_share,
+            memory.untakeable if memory is not None else (),
+            self.cfg.same_place_widths * max(result.cable_width_px, 1.0),
+        )
         step = self.bb.get(keys.STEP)
         if done:
             self.bb.set(keys.END, EpisodeEnd(EndReason.RESOLVED, why))

@@ -38,6 +38,7 @@ cables there are moved (contacts are off in the shipped config: measured, it did
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
@@ -140,26 +141,37 @@ def is_consistent(
     return True, f"every pair resolved and consistent ({n // 2} cables)"
 
 
-def is_explained(result: PerceptionResult, max_untraced_share: float) -> tuple[bool, str]:
+def is_explained(
+    result: PerceptionResult,
+    max_untraced_share: float,
+    untakeable_xy: Sequence[tuple[float, float]] = (),
+    place_px: float = 0.0,
+) -> tuple[bool, str]:
     """Whether the traces explain the picture: at most ``max_untraced_share`` of its cable on
     no trace (:mod:`app.perception.untraced`) and no object hiding a cable, with connectors
-    found; and a sentence saying so or why not. (0 turns the rule off.)"""
+    found; and a sentence saying so or why not. (0 turns the rule off.) An object within
+    ``place_px`` of one of ``untakeable_xy`` (objects no declutter could take off earlier in
+    the episode) does not count: no primitive will uncover what it hides."""
     n = len(result.connectors)
     if max_untraced_share <= 0.0:
         return False, "the explained-picture rule is off"
     if n == 0:
         return False, "no connector found in the image"
     # An object a cable runs under hides some of the picture's cable, traced or not.
-    hiding = sum(bool(o.occludes) or o.hides_cable for o in result.objects)
-    if hiding:
-        return False, f"{hiding} object(s) hide a cable"
+    hiding = [o for o in result.objects if o.occludes or o.hides_cable]
+    stuck = [
+        o for o in hiding if any(math.dist(o.centre_xy, xy) <= place_px for xy in untakeable_xy)
+    ]
+    if len(hiding) > len(stuck):
+        return False, f"{len(hiding) - len(stuck)} object(s) hide a cable"
     share = result.untraced.share
     if share > max_untraced_share:
         return False, f"{share:.1%} of the picture's cable lies on no trace"
     unpaired = n - len(result.paired_connectors)
+    left = f"; {len(stuck)} object(s) hide a cable and cannot be taken off" if stuck else ""
     return True, (
         f"the traces explain the picture ({share:.1%} of its cable on no trace); "
-        f"{unpaired} of {n} connectors not in a resolved pair"
+        f"{unpaired} of {n} connectors not in a resolved pair{left}"
     )
 
 

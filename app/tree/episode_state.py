@@ -159,6 +159,10 @@ class AttemptMemory:
     #: points such a pairing leaves): a swap there should change once the cables move, though
     #: measured it did not always (docs/MEASUREMENTS.md, "Resolved pairs can be wrong")
     confirmed: set[frozenset[frozenset[int]]] = field(default_factory=set)
+    #: where objects lay (image pixels) that hid a cable and that no declutter could take off
+    #: (no plan, too wide, beyond the workspace, tried too often): the explained-picture end
+    #: does not wait for them
+    untakeable: list[tuple[float, float]] = field(default_factory=list)
     _last_signature: tuple | None = None
     _last_pairing: frozenset[frozenset[int]] | None = None
 

@@ -160,6 +160,39 @@ def test_terminate_check_ends_where_the_traces_explain_the_picture(
     assert any(o.occludes for o in hidden.objects)
     assert hidden.untraced.share <= explained_cfg.tree.explained_max_untraced_share
     assert acts(explained_cfg.tree, hidden)
+    # An object no declutter could take off earlier in the episode no longer holds the end
+    # back, there or a little moved; one elsewhere still does.
+    (box,) = [o for o in hidden.objects if o.occludes]
+    memory = AttemptMemory()
+    board.set(keys.MEMORY, memory)
+    memory.untakeable.append((box.centre_xy[0] + 300.0, box.centre_xy[1]))
+    assert acts(explained_cfg.tree, hidden)
+    memory.untakeable.append((box.centre_xy[0] + 10.0, box.centre_xy[1] - 5.0))
+    assert not acts(explained_cfg.tree, hidden)
+    end = board.get(keys.END)
+    assert end.reason is EndReason.EXPLAINED and "cannot be taken off" in end.message
+
+
+def test_a_declutter_that_can_take_no_object_marks_them_untakeable(
+    board, handles, fake, trace_cfg, steep_scene
+):
+    """Every occluding object refused (here: wider than the open gripper): the declutter does
+    not run, says why, and the memory keeps where the objects lie for the explained end."""
+    image = steep_scene.copy()
+    cv2.rectangle(image, (430, 220), (560, 330), (200, 150, 140), -1)  # wider than the open gripper
+    fake.show(image)
+    result = _perceived(board, image, trace_cfg)
+    occluding = [o for o in result.objects if o.occludes]
+    assert occluding
+    board.set(keys.OCCLUDING, occluding)
+    declutter = _ready(Declutter(trace_cfg.tree, trace_cfg.robot), handles)
+    assert _run(declutter, fake) is Status.FAILURE
+    assert "the open gripper spans" in " ".join(r.why_not for r in board.get(keys.ACTION).refusals)
+    untakeable = board.get(keys.MEMORY).untakeable
+    assert untakeable and all(
+        min(np.hypot(x - o.centre_xy[0], y - o.centre_xy[1]) for o in occluding) < 1.0
+        for x, y in untakeable
+    )
 
 
 def _with_box(image):
