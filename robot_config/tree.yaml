@@ -5,8 +5,8 @@
 # T_max: an episode ends after this many steps (primitives) at the latest [1..100]
 max_steps: 10
 # an episode also ends where the traces explain the picture: at most this share of its
-# cable on no trace (app/perception/untraced.py) and no object hiding a cable, even with pairs
-# left unresolved. 0 turns it off: the paper's rule alone, resolved pairs or T_max.
+# cable on no trace (app/perception/untraced.py) and no object hiding a cable (but for one no
+# declutter could take off earlier in the episode), even with pairs left unresolved. 0 turns it off: the paper's rule alone, resolved pairs or T_max.
 # Measured in the simulated cell (README, "When to stop"): over 96 trials it was not picked on
 # (seeds 23, 24, 27 and 29 without objects, 26 and 30 with them), 0.005 ended 2.5 points
 # higher a trial on average than the paper's rule alone (-0.4, +4.3, +12.8, -1.5 and +2.6 by

@@ -24,7 +24,9 @@ the step's action, and every skipped one is recorded with the reason.
 
 **Explained** (:func:`is_explained`, on with the shipped ``explained_max_untraced_share``;
 0 turns it off): the episode also ends, pairs resolved or not, when next to no cable in the
-picture lies on no trace and no object hides a cable. A push or a dilation from such a step
+picture lies on no trace and no object hides a cable (but for objects no declutter could take
+off earlier in the episode: no primitive will uncover what they hide). A push or a dilation
+from such a step
 re-draws the answer more often than it mends it, so ending there ends about as high or
 higher, after a fraction of the primitives (README, "When to stop").
 
