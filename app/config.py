@@ -285,7 +285,7 @@ class RedrawConfig:
     backward_check: bool = field(
         metadata={
             "doc": "break ties by the junction guide asked along the traces run backwards "
-            "(needs the guide; false: the earliest tied draw)"
+            "(needs the guide; false: the least untraced draw)"
         }
     )
     disagreement_deg: float = bounded(

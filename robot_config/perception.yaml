@@ -207,7 +207,7 @@ redraws:
   # of tied draws, keep the one where the junction guide, asked along every trace run
   # backwards, would have gone elsewhere at the fewest places (app/perception/backward_check.py;
   # docs/MEASUREMENTS.md, "Redraws"). Needs the guide (tracer.junction_guide_weight > 0);
-  # false: the earliest tied draw
+  # false: the least untraced draw, the earliest on a tie
   backward_check: true
   # a place disagrees where the guide's best heading lies more than this from the way the
   # reversed trace goes on [0..90]

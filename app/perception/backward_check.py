@@ -64,55 +64,74 @@ def _resampled(path: np.ndarray, step: float) -> np.ndarray:
     return np.column_stack([np.interp(at, along, path[:, 0]), np.interp(at, along, path[:, 1])])
 
 
-def backward_check(
-    seg: CableMask,
-    traces: Sequence[Trace],
-    guide: JunctionModel,
-    min_angle_deg: float,
-    min_ratio: float,
-) -> BackwardCheck:
-    """Ask ``guide`` along every trace of ``traces`` run backwards, over ``seg``'s picture; a
-    place disagrees where the guide's best heading lies more than ``min_angle_deg`` from the
-    way the reversed trace goes on (its point ``AHEAD_WIDTHS`` on) and is at least
-    ``min_ratio`` times as probable as that way."""
-    w = seg.width_work
-    if w <= 0.0:
-        return BackwardCheck((), 0)
-    cropper = JunctionCropper(seg.gray_work, seg.mask, seg.polarity, seg.contrast, w)
-    mask = seg.mask > 0
-    h, wd = mask.shape
-    r = int(math.ceil(CROWDED_RADIUS_WIDTHS * w))
-    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
-    disk = xx**2 + yy**2 <= (CROWDED_RADIUS_WIDTHS * w) ** 2
-    crowded = CROWDED_SHARE * 2.0 * CROWDED_RADIUS_WIDTHS * w * w
-    back = int(round(HISTORY_WIDTHS / SAMPLE_WIDTHS))
-    ahead = int(round(AHEAD_WIDTHS / SAMPLE_WIDTHS))
-    every = max(1, int(round(ASK_EVERY_WIDTHS / SAMPLE_WIDTHS)))
-    turn = max(1, int(round(1.0 / SAMPLE_WIDTHS)))  # the heading over the last width
-    places: list[tuple[float, float]] = []
-    asked = 0
-    for trace in traces:
-        if len(trace.path) < 2:
-            continue
-        rev = _resampled(seg.to_work(np.asarray(trace.path, np.float64))[::-1], SAMPLE_WIDTHS * w)
+class BackwardChecker:
+    """The backward check over one picture (``seg``): built once, it checks any number of
+    trace sets (the redraws' draws) against the same crops of the image."""
+
+    def __init__(
+        self, seg: CableMask, guide: JunctionModel, min_angle_deg: float, min_ratio: float
+    ) -> None:
+        """A place disagrees where ``guide``'s best heading lies more than ``min_angle_deg``
+        from the way the reversed trace goes on (its point ``AHEAD_WIDTHS`` on) and is at
+        least ``min_ratio`` times as probable as that way."""
+        self._seg = seg
+        self._guide = guide
+        self._min_angle = min_angle_deg
+        self._min_ratio = min_ratio
+        w = self._width = seg.width_work
+        if w <= 0.0:
+            return
+        self._cropper = JunctionCropper(seg.gray_work, seg.mask, seg.polarity, seg.contrast, w)
+        self._mask = seg.mask > 0
+        r = self._r = int(math.ceil(CROWDED_RADIUS_WIDTHS * w))
+        yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+        self._disk = xx**2 + yy**2 <= (CROWDED_RADIUS_WIDTHS * w) ** 2
+        self._crowded = CROWDED_SHARE * 2.0 * CROWDED_RADIUS_WIDTHS * w * w
+
+    def check(self, traces: Sequence[Trace]) -> BackwardCheck:
+        """Ask the guide along every trace of ``traces`` run backwards."""
+        if self._width <= 0.0:
+            return BackwardCheck((), 0)
+        places: list[tuple[float, float]] = []
+        asked = 0
+        for trace in traces:
+            if len(trace.path) >= 2:
+                asked += self._check_one(np.asarray(trace.path, np.float64), places)
+        return BackwardCheck(tuple(places), asked)
+
+    def _crowded_at(self, x: float, y: float) -> bool:
+        """Another cable comes near (x, y), working pixels, away from the image's edge."""
+        r, (h, w) = self._r, self._mask.shape
+        xi, yi = int(round(x)), int(round(y))
+        if yi - r < 0 or xi - r < 0 or yi + r >= h or xi + r >= w:
+            return False
+        around = self._mask[yi - r : yi + r + 1, xi - r : xi + r + 1][self._disk]
+        return bool(around.sum() >= self._crowded)
+
+    def _check_one(self, path: np.ndarray, places: list[tuple[float, float]]) -> int:
+        """Check one trace (image pixels); add its disagreeing places, return the answers
+        asked for."""
+        back = int(round(HISTORY_WIDTHS / SAMPLE_WIDTHS))
+        ahead = int(round(AHEAD_WIDTHS / SAMPLE_WIDTHS))
+        every = max(1, int(round(ASK_EVERY_WIDTHS / SAMPLE_WIDTHS)))
+        turn = max(1, int(round(1.0 / SAMPLE_WIDTHS)))  # the heading over the last width
+        rev = _resampled(self._seg.to_work(path)[::-1], SAMPLE_WIDTHS * self._width)
+        asked = 0
         for k in range(back, len(rev) - ahead, every):
             x, y = rev[k]
-            xi, yi = int(round(x)), int(round(y))
-            if yi - r < 0 or xi - r < 0 or yi + r >= h or xi + r >= wd:
-                continue
-            if mask[yi - r : yi + r + 1, xi - r : xi + r + 1][disk].sum() < crowded:
+            if not self._crowded_at(x, y):
                 continue
             d = rev[k] - rev[k - turn]
             heading = math.atan2(d[1], d[0])
-            p = guide.probabilities(cropper.crop((x, y), heading, rev[k - back : k + 1]))
+            crop = self._cropper.crop((x, y), heading, rev[k - back : k + 1])
+            p = self._guide.probabilities(crop)
             asked += 1
             on = rev[k + ahead] - rev[k]
             way = (math.degrees(math.atan2(on[1], on[0]) - heading) + 180.0) % 360.0 - 180.0
             p_way = float(np.interp(way, HEADING_BINS_DEG, p, left=0.0, right=0.0))
             best = int(np.argmax(p))
-            if abs(HEADING_BINS_DEG[best] - way) > min_angle_deg and p[best] >= min_ratio * max(
-                p_way, 1e-6
-            ):
-                ix, iy = seg.to_image(rev[k][None])[0]
+            off = abs(HEADING_BINS_DEG[best] - way) > self._min_angle
+            if off and p[best] >= self._min_ratio * max(p_way, 1e-6):
+                ix, iy = self._seg.to_image(rev[k][None])[0]
                 places.append((float(ix), float(iy)))
-    return BackwardCheck(tuple(places), asked)
+        return asked

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.config import PerceptionConfig
-from app.perception.backward_check import backward_check
+from app.perception.backward_check import BackwardChecker
 from app.perception.cable_distance import (
     CableDistance,
     NoPlan,
@@ -132,17 +132,13 @@ def perceive(
     counts: tuple[int, ...] = ()
     if cfg.redraws.backward_check and cfg.tracer.junction_guide_weight > 0:
         # read over the image itself, whichever copy a draw was traced on
-        guide = load_junction_model(cfg.tracer)
-        counts = tuple(
-            backward_check(
-                draws[0].segmentation,
-                d.traces,
-                guide,
-                cfg.redraws.disagreement_deg,
-                cfg.redraws.disagreement_ratio,
-            ).disagreements
-            for d in draws
+        checker = BackwardChecker(
+            draws[0].segmentation,
+            load_junction_model(cfg.tracer),
+            cfg.redraws.disagreement_deg,
+            cfg.redraws.disagreement_ratio,
         )
+        counts = tuple(checker.check(d.traces).disagreements for d in draws)
     k = kept_draw(shares, counts or None, cfg.redraws.tie_share)
     kept = draws[k]
     timing = dict(kept.timing_s)

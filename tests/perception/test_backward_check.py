@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.perception.backward_check import backward_check
+from app.perception.backward_check import BackwardChecker
 from app.perception.junction_model import load_junction_model
 from app.perception.segmentation import segment_cables
 from app.perception.types import StopReason, Trace
@@ -54,11 +54,12 @@ def test_a_trace_that_switched_cables_at_a_crossing_disagrees_there(cfg, width, 
     guide = load_junction_model(cfg.tracer)
     deg, ratio = cfg.redraws.disagreement_deg, cfg.redraws.disagreement_ratio
 
-    right = backward_check(seg, [_trace(p) for p in (a, b, a[::-1], b[::-1])], guide, deg, ratio)
+    checker = BackwardChecker(seg, guide, deg, ratio)
+    right = checker.check([_trace(p) for p in (a, b, a[::-1], b[::-1])])
     assert right.asked >= 8  # the guide was asked around the crossing
     assert right.disagreements <= 1
 
-    wrong = backward_check(seg, [_trace(_switched(a, b, mid))], guide, deg, ratio)
+    wrong = checker.check([_trace(_switched(a, b, mid))])
     assert wrong.disagreements >= 1
     near = [np.linalg.norm(np.array(p) - mid) for p in wrong.places]
     assert min(near) <= 3.0 * seg.cable_width_px
@@ -68,10 +69,11 @@ def test_an_empty_picture_or_no_trace_asks_nothing(cfg):
     guide = load_junction_model(cfg.tracer)
     blank = segment_cables(np.full((200, 300, 3), 40, np.uint8), cfg.segmentation)
     line = _trace(np.array([[10.0, 10.0], [50.0, 10.0]]))
-    assert backward_check(blank, [line], guide, 15.0, 3.0).asked == 0
+    assert BackwardChecker(blank, guide, 15.0, 3.0).check([line]).asked == 0
     a, b, _ = _crossing(6.0, 45.0)
     seg = segment_cables(render_paths([a, b], spec(W, H, 6.0), seed=0).image, cfg.segmentation)
-    none = backward_check(seg, [], guide, 15.0, 3.0)
+    checker = BackwardChecker(seg, guide, 15.0, 3.0)
+    none = checker.check([])
     assert none.asked == 0 and none.places == ()
-    short = backward_check(seg, [_trace(a[:5])], guide, 15.0, 3.0)  # shorter than its history
+    short = checker.check([_trace(a[:5])])  # shorter than its history
     assert short.asked == 0
