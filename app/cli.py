@@ -49,6 +49,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     from app.output.overlay import draw_overlay
     from app.output.traces_json import write_traces
     from app.perception.cable_distance import NoPlan, cable_distance
+    from app.perception.draw_pool import DrawPool
     from app.perception.pipeline import perceive
 
     cfg = load_perception_config(args.config)
@@ -64,7 +65,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     for x, y in args.starts or ():
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise InputImageError(f"start point {x:g},{y:g} lies outside the {w}x{h} image")
-    result = perceive(rgb, cfg, starts=args.starts)
+    with DrawPool(cfg.redraws.workers if cfg.redraws.copies > 0 else 1) as draws:
+        result = perceive(rgb, cfg, starts=args.starts, draws=draws)
     out = output_folder(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")
     ridges = None

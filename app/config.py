@@ -294,6 +294,12 @@ class RedrawConfig:
     disagreement_ratio: float = bounded(
         1.0, 1000.0, "... when it is at least this many times as probable as that way"
     )
+    workers: int = bounded(
+        1,
+        64,
+        "processes tracing a picture's draws side by side, at most one per CPU core "
+        "(1: one after another)",
+    )
 
 
 @dataclass(frozen=True)

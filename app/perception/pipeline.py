@@ -13,6 +13,7 @@ keeps what makes the answer explain more of the picture (app/perception/second_t
 
 from __future__ import annotations
 
+import itertools
 import logging
 import time
 from collections.abc import Sequence
@@ -37,6 +38,7 @@ from app.perception.connectors import (
     with_unclaimed_cable_ends,
 )
 from app.perception.divergence import DivergencePoint, find_divergence_points
+from app.perception.draw_pool import IN_PROCESS, DrawPool
 from app.perception.hubs import detect_hubs
 from app.perception.junction_model import load_junction_model
 from app.perception.motion_plans import MotionPlan, plan_for
@@ -112,35 +114,38 @@ def perceive(
     cfg: PerceptionConfig,
     starts: Sequence[tuple[float, float]] | None = None,
     method: str = "trace",
+    draws: DrawPool = IN_PROCESS,
 ) -> PerceptionResult:
     """Trace every cable in an RGB uint8 image; from ``starts`` when given, else from the
     connectors found in the image (hubs first, free cable ends when there is no hub).
 
     ``method`` is ``"trace"`` (TRACE: a trace from every connector, the bi-directional
     analysis) or ``"one-way"`` (the ablation's baseline, :mod:`app.perception.one_way`: one
-    trace per cable and triggers where traces got lost)."""
+    trace per cable and triggers where traces got lost). With redraws, ``draws`` traces them
+    (:mod:`app.perception.draw_pool`: side by side in its worker processes; the same answer
+    as one after another here)."""
     if method not in METHODS:
         raise ValueError(f"perception method must be one of {METHODS}, got {method!r}")
     if cfg.redraws.copies == 0:
         return _perceive_once(rgb, cfg, starts, method)
     t0 = time.perf_counter()
-    draws = [_perceive_once(rgb, cfg, starts, method)]
-    for copy in range(1, cfg.redraws.copies + 1):
-        noisy = noisy_copy(rgb, cfg.redraws.noise_grey_levels, copy_seed(cfg.redraws.seed, copy))
-        draws.append(_perceive_once(noisy, cfg, starts, method))
-    shares = tuple(d.untraced.share for d in draws)
+    jobs = [(rgb, cfg, starts, method, copy) for copy in range(cfg.redraws.copies + 1)]
+    results = draws.map(_draw, jobs)
+    shares = tuple(d.untraced.share for d in results)
     counts: tuple[int, ...] = ()
     if cfg.redraws.backward_check and cfg.tracer.junction_guide_weight > 0:
-        # read over the image itself, whichever copy a draw was traced on
-        checker = BackwardChecker(
-            draws[0].segmentation,
-            load_junction_model(cfg.tracer),
-            cfg.redraws.disagreement_deg,
-            cfg.redraws.disagreement_ratio,
-        )
-        counts = tuple(checker.check(d.traces).disagreements for d in draws)
+        # read over the image itself, whichever copy a draw was traced on; the draws in one
+        # group per worker, so that each builds one checker
+        mask, n = results[0].segmentation, len(results)
+        bounds = [n * g // draws.workers for g in range(draws.workers + 1)]
+        groups = [
+            (mask, cfg, tuple(d.traces for d in results[a:b]))
+            for a, b in itertools.pairwise(bounds)
+            if b > a
+        ]
+        counts = tuple(c for group in draws.map(_disagreements, groups) for c in group)
     k = kept_draw(shares, counts or None, cfg.redraws.tie_share)
-    kept = draws[k]
+    kept = results[k]
     timing = dict(kept.timing_s)
     # total and per cable are all the draws' (what the answer cost); the stages' times stay the
     # kept draw's own
@@ -149,13 +154,38 @@ def perceive(
     logger.info(
         "redraws: kept draw %d of %d (untraced shares %s, backward disagreements %s)",
         k,
-        len(draws),
+        len(results),
         shares,
         counts,
     )
     return replace(
         kept, timing_s=timing, draw_untraced_shares=shares, draw_disagreements=counts, draw=k
     )
+
+
+def _draw(
+    job: tuple[np.ndarray, PerceptionConfig, Sequence[tuple[float, float]] | None, str, int],
+) -> PerceptionResult:
+    """One draw: the picture itself (copy 0) or its noisy copy number ``copy``, traced."""
+    rgb, cfg, starts, method, copy = job
+    if copy > 0:
+        rgb = noisy_copy(rgb, cfg.redraws.noise_grey_levels, copy_seed(cfg.redraws.seed, copy))
+    return _perceive_once(rgb, cfg, starts, method)
+
+
+def _disagreements(
+    job: tuple[CableMask, PerceptionConfig, tuple[tuple[Trace, ...], ...]],
+) -> list[int]:
+    """The backward check's disagreements of some draws' traces, over the picture's own mask
+    (one checker for them all)."""
+    mask, cfg, draw_traces = job
+    checker = BackwardChecker(
+        mask,
+        load_junction_model(cfg.tracer),
+        cfg.redraws.disagreement_deg,
+        cfg.redraws.disagreement_ratio,
+    )
+    return [checker.check(traces).disagreements for traces in draw_traces]
 
 
 def _perceive_once(

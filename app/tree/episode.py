@@ -26,6 +26,7 @@ from py_trees.common import Status
 from app.backends.gated_backend import GatedBackend
 from app.errors import TraceError
 from app.evaluation.metric import SceneScore
+from app.perception.draw_pool import IN_PROCESS, DrawPool
 from app.perception.pipeline import PerceptionResult
 from app.robot.kinematics import ARMS, YumiKinematics
 from app.robot.robot_config import RobotConfig
@@ -149,6 +150,7 @@ class EpisodeRunner:
         scorer: Scorer | None = None,
         on_step: Callable[[StepRecord], None] | None = None,
         display: Callable[[str], None] | None = None,
+        draws: DrawPool = IN_PROCESS,
     ) -> None:
         self.tree = py_trees.trees.BehaviourTree(root)
         self.recorder = PassRecorder()
@@ -161,6 +163,7 @@ class EpisodeRunner:
         self.scorer = scorer
         self.on_step = on_step
         self.display = display
+        self.draws = draws
         self.bb = py_trees.blackboard.Client(name="episode runner")
         for key in keys.ALL:
             self.bb.register_key(key=key, access=py_trees.common.Access.WRITE)
@@ -168,7 +171,12 @@ class EpisodeRunner:
     def run(self) -> EpisodeResult:
         """The whole episode; the blackboard is cleared first."""
         py_trees.blackboard.Blackboard.clear()
-        self.tree.setup(backend=self.backend, kinematics=self.kin, projection=self.projection)
+        self.tree.setup(
+            backend=self.backend,
+            kinematics=self.kin,
+            projection=self.projection,
+            draws=self.draws,
+        )
         episode = EpisodeResult()
         t_wall0, t_sim0 = time.perf_counter(), self.backend.now_s()
         step_started = time.perf_counter()

@@ -10,6 +10,7 @@ from typing import Any
 
 from app.backends.gated_backend import GatedBackend
 from app.output.episode_files import EpisodeWriter
+from app.perception.draw_pool import DrawPool
 from app.robot.kinematics import YumiKinematics
 from app.tree.episode import EpisodeResult, EpisodeRunner, Scorer, StepRecord
 from app.tree.root import create_root
@@ -32,7 +33,8 @@ def run_recorded_episode(
 ) -> tuple[EpisodeResult, dict[str, Any] | None]:
     """Run ``config``'s tree on ``backend`` (closed afterwards, whatever happens); with
     ``run_dir``, write the run folder. Returns the episode and its final metrics (None
-    without a run folder)."""
+    without a run folder). Each step's redraws are traced by one pool of
+    ``redraws.workers`` processes kept for the episode (:mod:`app.perception.draw_pool`)."""
     writer = EpisodeWriter(run_dir) if run_dir is not None else None
 
     def step_done(record: StepRecord) -> None:
@@ -42,6 +44,8 @@ def run_recorded_episode(
             on_step(record)
 
     root = create_root(config)
+    redraws = config.step_perception.redraws
+    draws = DrawPool(redraws.workers if redraws.copies > 0 else 1)
     try:
         runner = EpisodeRunner(
             root,
@@ -53,9 +57,11 @@ def run_recorded_episode(
             scorer=scorer,
             on_step=step_done,
             display=display,
+            draws=draws,
         )
         result = runner.run()
     finally:
+        draws.close()
         backend.close()
     metrics = writer.finish(result, scene, title, root) if writer is not None else None
     return result, metrics
