@@ -14,6 +14,7 @@ from py_trees.common import Access, Status
 from app.backends.backend import BackendError
 from app.backends.fake_backend import FakeBackend
 from app.backends.gated_backend import GatedBackend
+from app.perception.draw_pool import DrawPool
 from app.perception.pipeline import perceive
 from app.robot.kinematics import ARMS
 from app.tree import keys
@@ -109,6 +110,32 @@ def test_bidirectional_trace_writes_the_perception_and_the_memory(board, trace_c
     assert trace.status is Status.SUCCESS
     result = board.get(keys.PERCEPTION)
     assert len(result.traces) == 4 and isinstance(board.get(keys.MEMORY), AttemptMemory)
+
+
+class _CountingPool(DrawPool):
+    """In-process, counting the maps it is asked for."""
+
+    def __init__(self) -> None:
+        super().__init__(1)
+        self.maps: list[int] = []
+
+    def map(self, fn, jobs):
+        self.maps.append(len(jobs))
+        return super().map(fn, jobs)
+
+
+def test_bidirectional_trace_draws_through_the_pool_the_tree_s_setup_hands_it(
+    board, trace_cfg, steep_scene
+):
+    board.set(keys.IMAGE, steep_scene)
+    two = dataclasses.replace(trace_cfg.perception.redraws, copies=2)
+    trace = BidirectionalTrace(dataclasses.replace(trace_cfg.perception, redraws=two))
+    pool = _CountingPool()
+    trace.setup(draws=pool)
+    trace.tick_once()
+    assert trace.status is Status.SUCCESS
+    assert pool.maps[0] == 3  # the image and its two copies, in one map
+    assert len(board.get(keys.PERCEPTION).draw_untraced_shares) == 3
 
 
 def test_terminate_check(board, trace_cfg, steep_scene, shallow_scene):
