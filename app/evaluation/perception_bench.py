@@ -48,6 +48,7 @@ from app.evaluation.metric import score_scene, start_radius_px
 from app.evaluation.resolved_pairs import resolved_pairs_right
 from app.image_io import load_image
 from app.perception.cable_distance import NoPlan
+from app.perception.draw_pool import DrawPool
 from app.perception.pipeline import PerceptionResult, perceive
 from app.perception.redraws import noisy_copy
 from app.perception.untraced import untraced_warning
@@ -324,7 +325,9 @@ def run_perception_bench(
     are the synthetic renderer's).
     ``segmenters``: each scene is traced once with each of these segmenters, one row per tier
     and segmenter (default: the config's own). ``threads``: OpenCV's and onnxruntime's thread
-    count (1 measures the time on one core; default: as configured). ``given_starts``: trace
+    count (1 measures the time on one core; default: as configured); with redraws, each
+    picture's draws are traced side by side in ``redraws.workers`` processes unless
+    ``threads`` is set. ``given_starts``: trace
     from both true ends of every cable (like ``trace --starts``) instead of the connectors
     found in the image. ``grey``: the image is turned grey (three equal channels) first.
     ``noise_check_sigma``: every scene is traced again from ``noise_copies`` copies
@@ -377,94 +380,108 @@ def run_perception_bench(
             return []
         return noisy_copies(image, noise_check_sigma, seed, noise_copies)
 
-    total = len(tiers) * per_tier
-    done = 0
-    started = time.perf_counter()
-    for tier in tiers:
-        if renderer == "sim":
-            label = f"tier {tier} (simulated cell, clutter {clutter}"
-        else:
-            cables = "dark cables" if polarity == "dark_on_light" else "light cables"
-            if colours is not None:
-                cables = "cables {} on {}".format(*(",".join(str(v) for v in c) for c in colours))
-            label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
-            if rim_strength != 1 or shading != 1:
-                label += f", rim {rim_strength:g}, shading {shading:g}"
-        label += ", grey" if grey else ""
-        label += ", true starts" if given_starts else ""
-        tier_rows = {
-            n: RowStats(
-                name=f"{label}, {n})",
-                warn_share=base.untraced.warn_share,
-                overlap_widths=base.divergence.overlap_widths,
-                noise_copies=noise_copies,
-            )
-            for n in names
-        }
-        for k in range(per_tier):
-            scene_seed = seed * 100_003 + tier * 1_000 + k
+    # each picture's redraws side by side, as in an episode (app/perception/draw_pool.py);
+    # one process where the threads are set, so that the times are those threads'
+    side_by_side = base.redraws.copies > 0 and threads is None
+    pool_workers = base.redraws.workers if side_by_side else 1
+    with DrawPool(pool_workers) as draws:
+        total = len(tiers) * per_tier
+        done = 0
+        started = time.perf_counter()
+        for tier in tiers:
             if renderer == "sim":
-                image, truth = render_sim_scene(tier, scene_seed, clutter)
+                label = f"tier {tier} (simulated cell, clutter {clutter}"
             else:
-                image, truth = _synthetic_scene(
-                    tier,
-                    scene_seed,
-                    width,
-                    height,
-                    curve_style,
-                    backdrop,
-                    polarity,
-                    rim_strength,
-                    shading,
-                    colours,
+                cables = "dark cables" if polarity == "dark_on_light" else "light cables"
+                if colours is not None:
+                    cables = "cables {} on {}".format(
+                        *(",".join(str(v) for v in c) for c in colours)
+                    )
+                label = f"tier {tier} ({width}x{height}, {curve_style} {cables}, {backdrop} table"
+                if rim_strength != 1 or shading != 1:
+                    label += f", rim {rim_strength:g}, shading {shading:g}"
+            label += ", grey" if grey else ""
+            label += ", true starts" if given_starts else ""
+            tier_rows = {
+                n: RowStats(
+                    name=f"{label}, {n})",
+                    warn_share=base.untraced.warn_share,
+                    overlap_widths=base.divergence.overlap_widths,
+                    noise_copies=noise_copies,
                 )
-            gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
-            truth_mask = cable_mask(truth) if clutter != "foreground" else None
-            if grey:
-                image = cv2.cvtColor(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB)
-            starts = (
-                [tuple(end) for c in gt.cables for end in (c.path[0], c.path[-1])]
-                if given_starts
-                else None
-            )
-            noisy = copies_of(image, scene_seed)
-            for n in names:
-                result = perceive(image, cfgs[n], starts=starts)
-                pct = tier_rows[n].add(gt, result, truth_mask)
-                logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
-                for copy in noisy:
-                    tier_rows[n].add_noisy(gt, perceive(copy, cfgs[n], starts=starts))
-            done += 1
-            show_progress(done, total, "bench")
-        rows.extend(tier_rows.values())
-    if samples_dir:
-        sample_rows = {
-            n: RowStats(
-                name=f"samples: {Path(samples_dir).name}, {n}",
-                warn_share=base.untraced.warn_share,
-                overlap_widths=base.divergence.overlap_widths,
-                noise_copies=noise_copies,
-            )
-            for n in names
-        }
-        for k, gt_path in enumerate(sorted(Path(samples_dir).glob("*.json"))):
-            image = next(
-                (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),
-                None,
-            )
-            if image is None:
-                continue
-            rgb, gt = load_image(image), load_ground_truth(gt_path)
-            noisy = copies_of(rgb, k)
-            for n in names:
-                sample_rows[n].add(gt, perceive(rgb, cfgs[n]))
-                for copy in noisy:
-                    sample_rows[n].add_noisy(gt, perceive(copy, cfgs[n]))
-        rows.extend(sample_rows.values())
+                for n in names
+            }
+            for k in range(per_tier):
+                scene_seed = seed * 100_003 + tier * 1_000 + k
+                if renderer == "sim":
+                    image, truth = render_sim_scene(tier, scene_seed, clutter)
+                else:
+                    image, truth = _synthetic_scene(
+                        tier,
+                        scene_seed,
+                        width,
+                        height,
+                        curve_style,
+                        backdrop,
+                        polarity,
+                        rim_strength,
+                        shading,
+                        colours,
+                    )
+                gt = SceneGroundTruth.from_dict(truth, source=f"tier{tier}/{scene_seed}")
+                truth_mask = cable_mask(truth) if clutter != "foreground" else None
+                if grey:
+                    image = cv2.cvtColor(
+                        cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2RGB
+                    )
+                starts = (
+                    [tuple(end) for c in gt.cables for end in (c.path[0], c.path[-1])]
+                    if given_starts
+                    else None
+                )
+                noisy = copies_of(image, scene_seed)
+                for n in names:
+                    result = perceive(image, cfgs[n], starts=starts, draws=draws)
+                    pct = tier_rows[n].add(gt, result, truth_mask)
+                    logger.info("tier %d seed %d, %s: %.1f%%", tier, scene_seed, n, pct)
+                    for copy in noisy:
+                        tier_rows[n].add_noisy(
+                            gt, perceive(copy, cfgs[n], starts=starts, draws=draws)
+                        )
+                done += 1
+                show_progress(done, total, "bench")
+            rows.extend(tier_rows.values())
+        if samples_dir:
+            sample_rows = {
+                n: RowStats(
+                    name=f"samples: {Path(samples_dir).name}, {n}",
+                    warn_share=base.untraced.warn_share,
+                    overlap_widths=base.divergence.overlap_widths,
+                    noise_copies=noise_copies,
+                )
+                for n in names
+            }
+            for k, gt_path in enumerate(sorted(Path(samples_dir).glob("*.json"))):
+                image = next(
+                    (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),
+                    None,
+                )
+                if image is None:
+                    continue
+                rgb, gt = load_image(image), load_ground_truth(gt_path)
+                noisy = copies_of(rgb, k)
+                for n in names:
+                    sample_rows[n].add(gt, perceive(rgb, cfgs[n], draws=draws))
+                    for copy in noisy:
+                        sample_rows[n].add_noisy(gt, perceive(copy, cfgs[n], draws=draws))
+            rows.extend(sample_rows.values())
     table = _format_table(rows)
     elapsed = time.perf_counter() - started
     cores = f", {threads} thread(s)" if threads is not None else ""
-    table += f"\n(seed {seed}, {elapsed:.0f} s wall, single process{cores})"
+    processes = (
+        f"each picture's draws in {draws.workers} processes" if draws.workers > 1 else "one process"
+    )
+    table += f"\n(seed {seed}, {elapsed:.0f} s wall, {processes}{cores})"
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "bench_perception.json").write_text(

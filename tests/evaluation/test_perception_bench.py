@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import os
 
 import pytest
 
+from app.config import load_perception_config
 from app.errors import TraceError
 from app.evaluation.perception_bench import run_perception_bench
 
@@ -141,3 +144,26 @@ def test_bench_in_colour_names_the_colours_and_refuses_them_with_a_polarity():
             polarity="dark_on_light",
             colours=((200, 45, 40), (70, 130, 80)),
         )
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one CPU core")
+def test_with_redraws_the_bench_traces_each_picture_s_draws_side_by_side(tmp_path):
+    base = load_perception_config(None)
+    percents = {}
+    for workers in (1, 2):
+        redraws = dataclasses.replace(base.redraws, copies=2, workers=workers)
+        out = tmp_path / str(workers)
+        table = run_perception_bench(
+            tiers=[2],
+            per_tier=2,
+            seed=5,
+            width=640,
+            height=360,
+            out_dir=out,
+            cfg=dataclasses.replace(base, redraws=redraws),
+        )
+        data = json.loads((out / "bench_perception.json").read_text())
+        percents[workers] = data["rows"][0]["percents"]
+        expected = "each picture's draws in 2 processes" if workers == 2 else "one process"
+        assert expected in table.splitlines()[-1]
+    assert percents[1] == percents[2]  # the same answers either way
