@@ -41,6 +41,12 @@ def _parse_point(text: str) -> tuple[float, float]:
     return x, y
 
 
+#: ``trace`` traces a picture's redraws side by side from this size up: the draw pool's
+#: processes take about 2 s to start (their imports), more than a smaller picture's draws take
+#: (docs/MEASUREMENTS.md, "A picture's draws traced side by side").
+DRAW_POOL_MIN_PIXELS = 1_000_000
+
+
 def cmd_trace(args: argparse.Namespace) -> int:
     """Trace every cable in one image; write traces.json and overlay.png."""
     from app.config import load_perception_config
@@ -65,7 +71,8 @@ def cmd_trace(args: argparse.Namespace) -> int:
     for x, y in args.starts or ():
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise InputImageError(f"start point {x:g},{y:g} lies outside the {w}x{h} image")
-    with DrawPool(cfg.redraws.workers if cfg.redraws.copies > 0 else 1) as draws:
+    side_by_side = cfg.redraws.copies > 0 and h * w >= DRAW_POOL_MIN_PIXELS
+    with DrawPool(cfg.redraws.workers if side_by_side else 1) as draws:
         result = perceive(rgb, cfg, starts=args.starts, draws=draws)
     out = output_folder(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")

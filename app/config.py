@@ -297,8 +297,8 @@ class RedrawConfig:
     workers: int = bounded(
         1,
         64,
-        "processes tracing a picture's draws side by side, at most one per CPU core "
-        "(1: one after another)",
+        "processes tracing a picture's draws side by side, the caller's among them, at most "
+        "one per CPU core (1: one after another)",
     )
 
 

@@ -214,9 +214,10 @@ redraws:
   disagreement_deg: 15.0
   # ... and is at least this many times as probable as that way [1..1000]
   disagreement_ratio: 3.0
-  # processes tracing a picture's draws side by side, at most one per CPU core (1: one after
-  # another). Used where a pool is kept: `trace` and an episode (run.py, a bench with
-  # --workers 1); a bench with --workers K > 1 already keeps K cores busy and traces each
+  # processes tracing a picture's draws side by side, the caller's among them, at most one
+  # per CPU core (1: one after another; app/perception/draw_pool.py). For an episode (run.py,
+  # a bench with --workers 1), `trace` on a picture of a megapixel or more, and
+  # bench-perception; a bench with --workers K > 1 already keeps K cores busy and traces each
   # picture's draws one after another. The same answer either way [1..64]
   workers: 2
 

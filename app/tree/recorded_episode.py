@@ -18,6 +18,13 @@ from app.tree.tree_config import TraceConfig
 from skills.projection import TableProjection
 
 
+def episode_draw_pool(config: TraceConfig) -> DrawPool:
+    """The pool that traces an episode's pictures' redraws: ``redraws.workers`` processes
+    (none without redraws). Made early, its workers' imports run beside the scene's setup."""
+    redraws = config.step_perception.redraws
+    return DrawPool(redraws.workers if redraws.copies > 0 else 1)
+
+
 def run_recorded_episode(
     config: TraceConfig,
     backend: GatedBackend,
@@ -30,11 +37,13 @@ def run_recorded_episode(
     scorer: Scorer | None = None,
     on_step: Callable[[StepRecord], None] | None = None,
     display: Callable[[str], None] | None = None,
+    draws: DrawPool | None = None,
 ) -> tuple[EpisodeResult, dict[str, Any] | None]:
     """Run ``config``'s tree on ``backend`` (closed afterwards, whatever happens); with
     ``run_dir``, write the run folder. Returns the episode and its final metrics (None
-    without a run folder). Each step's redraws are traced by one pool of
-    ``redraws.workers`` processes kept for the episode (:mod:`app.perception.draw_pool`)."""
+    without a run folder). Each step's redraws are traced by ``draws``, one pool kept for the
+    episode (:mod:`app.perception.draw_pool`; the caller's, or else
+    :func:`episode_draw_pool`'s, closed at the end)."""
     writer = EpisodeWriter(run_dir) if run_dir is not None else None
 
     def step_done(record: StepRecord) -> None:
@@ -44,8 +53,8 @@ def run_recorded_episode(
             on_step(record)
 
     root = create_root(config)
-    redraws = config.step_perception.redraws
-    draws = DrawPool(redraws.workers if redraws.copies > 0 else 1)
+    own_pool = draws is None
+    pool = episode_draw_pool(config) if draws is None else draws
     try:
         runner = EpisodeRunner(
             root,
@@ -57,11 +66,12 @@ def run_recorded_episode(
             scorer=scorer,
             on_step=step_done,
             display=display,
-            draws=draws,
+            draws=pool,
         )
         result = runner.run()
     finally:
-        draws.close()
+        if own_pool:
+            pool.close()
         backend.close()
     metrics = writer.finish(result, scene, title, root) if writer is not None else None
     return result, metrics

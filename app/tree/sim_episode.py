@@ -24,7 +24,7 @@ from app.sim.cell_config import load_cell_config
 from app.sim.ground_truth import scene_ground_truth
 from app.sim.sim_scene import make_sim_scene
 from app.tree.episode import EpisodeResult, StepRecord
-from app.tree.recorded_episode import run_recorded_episode
+from app.tree.recorded_episode import episode_draw_pool, run_recorded_episode
 from app.tree.tree_config import TraceConfig
 
 log = logging.getLogger(__name__)
@@ -67,47 +67,53 @@ def run_sim_episode(
 ) -> SimEpisode:
     """Run one episode (see the module docstring); with ``run_dir``, write its run folder
     (app/output/episode_files.py). ``display`` gets the tree's text whenever it changes."""
-    cell = load_cell_config()
-    camera_cfg = load_camera_config()
-    camera = Camera(camera_cfg)
-    _, gt0, world = make_sim_scene(
-        spec.tier, spec.seed, spec.clutter, cell, camera_cfg, spec.n_cables, gui, robot=True
-    )
-    scene = {
-        "tier": spec.tier,
-        "seed": spec.seed,
-        "clutter": spec.clutter,
-        "cables": len(gt0["cables"]),
-        "crossings": gt0["crossings"],
-        "tangential_crossings": gt0["tangential_crossings"],
-        "objects": len(gt0["objects"]),
-    }
-    kin = YumiKinematics(config.robot)
-    backend = make_backend(
-        "pybullet",
-        kin=kin,
-        cfg=config.robot,
-        world=world,
-        camera=camera,
-        textured=spec.clutter == "background",
-        render_seed=spec.seed,
-    )
+    # the redraws' workers start their imports while the scene is laid out
+    draws = episode_draw_pool(config)
+    try:
+        cell = load_cell_config()
+        camera_cfg = load_camera_config()
+        camera = Camera(camera_cfg)
+        _, gt0, world = make_sim_scene(
+            spec.tier, spec.seed, spec.clutter, cell, camera_cfg, spec.n_cables, gui, robot=True
+        )
+        scene = {
+            "tier": spec.tier,
+            "seed": spec.seed,
+            "clutter": spec.clutter,
+            "cables": len(gt0["cables"]),
+            "crossings": gt0["crossings"],
+            "tangential_crossings": gt0["tangential_crossings"],
+            "objects": len(gt0["objects"]),
+        }
+        kin = YumiKinematics(config.robot)
+        backend = make_backend(
+            "pybullet",
+            kin=kin,
+            cfg=config.robot,
+            world=world,
+            camera=camera,
+            textured=spec.clutter == "background",
+            render_seed=spec.seed,
+        )
 
-    def scorer(result: PerceptionResult) -> SceneScore:
-        truth = scene_ground_truth(world, camera, tier=spec.tier, seed=spec.seed)
-        gt = SceneGroundTruth.from_dict(truth, "the simulated scene")
-        return score_scene(gt, [c.path for c in result.cables])
+        def scorer(result: PerceptionResult) -> SceneScore:
+            truth = scene_ground_truth(world, camera, tier=spec.tier, seed=spec.seed)
+            gt = SceneGroundTruth.from_dict(truth, "the simulated scene")
+            return score_scene(gt, [c.path for c in result.cables])
 
-    result, metrics = run_recorded_episode(
-        config,
-        backend,
-        kin,
-        CameraTableProjection(camera, cell.table.surface_z_m),
-        run_dir=run_dir,
-        scene=scene,
-        title=spec.title,
-        scorer=scorer,
-        on_step=on_step,
-        display=display,
-    )
+        result, metrics = run_recorded_episode(
+            config,
+            backend,
+            kin,
+            CameraTableProjection(camera, cell.table.surface_z_m),
+            run_dir=run_dir,
+            scene=scene,
+            title=spec.title,
+            scorer=scorer,
+            on_step=on_step,
+            display=display,
+            draws=draws,
+        )
+    finally:
+        draws.close()
     return SimEpisode(result, scene, metrics, gt0)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import operator
 import os
+import time
 
 import numpy as np
 import pytest
@@ -38,16 +39,31 @@ def test_one_worker_or_fewer_means_no_process_and_the_count_is_capped_at_the_cor
 def test_the_workers_answer_in_the_jobs_order_and_raise_what_a_job_raises(pool):
     assert pool.workers == 2
     assert pool.map(operator.neg, list(range(20))) == [-k for k in range(20)]
+    # the caller and the worker process both take jobs
+    assert len(set(pool.map(_pid_after, [0.05] * 12))) == 2
     with pytest.raises(ValueError):
         pool.map(int, ["1", "two", "3"])
     assert pool.map(abs, [-4, 5]) == [4, 5]  # a job's exception leaves the pool usable
+
+
+def _pid_after(seconds: float) -> int:
+    """The process a job ran in, after a short wait (so that no one process takes them all)."""
+    time.sleep(seconds)
+    return os.getpid()
+
+
+def _exit_unless_in(pid: int) -> int:
+    """Kills the worker process it runs in; returns in the process ``pid``."""
+    if os.getpid() != pid:
+        os._exit(3)
+    return pid
 
 
 @needs_two_cores
 def test_a_worker_that_dies_is_an_error_not_a_wait():
     with DrawPool(2) as doomed:
         with pytest.raises(DrawPoolError, match=r"redraws\.workers: 1"):
-            doomed.map(os._exit, [3, 3])
+            doomed.map(_exit_unless_in, [os.getpid()] * 4)
         # closed by the failure: what it maps now runs here
         assert doomed.map(operator.neg, [1, 2]) == [-1, -2]
 
