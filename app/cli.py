@@ -71,8 +71,7 @@ def cmd_trace(args: argparse.Namespace) -> int:
     for x, y in args.starts or ():
         if not (0 <= x <= w - 1 and 0 <= y <= h - 1):
             raise InputImageError(f"start point {x:g},{y:g} lies outside the {w}x{h} image")
-    side_by_side = cfg.redraws.copies > 0 and h * w >= DRAW_POOL_MIN_PIXELS
-    with DrawPool(cfg.redraws.workers if side_by_side else 1) as draws:
+    with DrawPool.for_redraws(cfg.redraws, h * w >= DRAW_POOL_MIN_PIXELS) as draws:
         result = perceive(rgb, cfg, starts=args.starts, draws=draws)
     out = output_folder(args.out, REPO_ROOT / "runs" / f"trace-{image_path.stem}")
     write_traces(result, image_path.name, out / "traces.json")

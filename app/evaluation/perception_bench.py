@@ -374,6 +374,15 @@ def run_perception_bench(
     if per_tier == 0:
         tiers = []  # the samples folder alone
 
+    def row_stats(name: str) -> RowStats:
+        """An empty row of the table, named ``name``."""
+        return RowStats(
+            name=name,
+            warn_share=base.untraced.warn_share,
+            overlap_widths=base.divergence.overlap_widths,
+            noise_copies=noise_copies,
+        )
+
     def copies_of(image: np.ndarray, seed: int) -> list[np.ndarray]:
         """The noise check's copies of one scene (none without a noise check)."""
         if noise_check_sigma is None:
@@ -382,9 +391,7 @@ def run_perception_bench(
 
     # each picture's redraws side by side, as in an episode (app/perception/draw_pool.py);
     # one process where the threads are set, so that the times are those threads'
-    side_by_side = base.redraws.copies > 0 and threads is None
-    pool_workers = base.redraws.workers if side_by_side else 1
-    with DrawPool(pool_workers) as draws:
+    with DrawPool.for_redraws(base.redraws, side_by_side=threads is None) as draws:
         total = len(tiers) * per_tier
         done = 0
         started = time.perf_counter()
@@ -402,15 +409,7 @@ def run_perception_bench(
                     label += f", rim {rim_strength:g}, shading {shading:g}"
             label += ", grey" if grey else ""
             label += ", true starts" if given_starts else ""
-            tier_rows = {
-                n: RowStats(
-                    name=f"{label}, {n})",
-                    warn_share=base.untraced.warn_share,
-                    overlap_widths=base.divergence.overlap_widths,
-                    noise_copies=noise_copies,
-                )
-                for n in names
-            }
+            tier_rows = {n: row_stats(f"{label}, {n})") for n in names}
             for k in range(per_tier):
                 scene_seed = seed * 100_003 + tier * 1_000 + k
                 if renderer == "sim":
@@ -452,15 +451,7 @@ def run_perception_bench(
                 show_progress(done, total, "bench")
             rows.extend(tier_rows.values())
         if samples_dir:
-            sample_rows = {
-                n: RowStats(
-                    name=f"samples: {Path(samples_dir).name}, {n}",
-                    warn_share=base.untraced.warn_share,
-                    overlap_widths=base.divergence.overlap_widths,
-                    noise_copies=noise_copies,
-                )
-                for n in names
-            }
+            sample_rows = {n: row_stats(f"samples: {Path(samples_dir).name}, {n}") for n in names}
             for k, gt_path in enumerate(sorted(Path(samples_dir).glob("*.json"))):
                 image = next(
                     (p for p in gt_path.parent.glob(gt_path.stem + ".*") if p.suffix != ".json"),

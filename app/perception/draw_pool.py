@@ -26,6 +26,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, TypeVar
 
+from app.config import RedrawConfig
 from app.errors import TraceError
 
 logger = logging.getLogger(__name__)
@@ -51,16 +52,22 @@ def _log_like_the_caller(level: int, fmt: str | None) -> None:
 def _caller_logging() -> tuple[int, str | None]:
     root = logging.getLogger()
     formatter = root.handlers[0].formatter if root.handlers else None
+    # the format string only: a handler's formatter may hold what cannot be pickled (a
+    # terminal); logging has no public getter for it
     return root.getEffectiveLevel(), formatter._fmt if formatter is not None else None
 
 
 class DrawPool:
     """The caller and ``workers - 1`` processes mapping a function over jobs (see the module
     docstring). ``workers`` is capped at the machine's CPU count; 1 (or less) means no
-    process."""
+    process, and so does a caller that is itself a pool's daemonic worker (a bench's trial
+    with ``--workers`` above 1): it may not start processes, and its pool keeps the cores busy
+    already."""
 
     def __init__(self, workers: int) -> None:
         self.workers = max(1, min(int(workers), os.cpu_count() or 1))
+        if multiprocessing.current_process().daemon:
+            self.workers = 1
         self._executor: ProcessPoolExecutor | None = None
         if self.workers > 1:
             self._executor = ProcessPoolExecutor(
@@ -72,6 +79,12 @@ class DrawPool:
             for _ in range(self.workers - 1):
                 self._executor.submit(_warm_up)
             logger.debug("draw pool: the caller and %d worker processes", self.workers - 1)
+
+    @classmethod
+    def for_redraws(cls, redraws: RedrawConfig, side_by_side: bool = True) -> DrawPool:
+        """The pool for pictures traced with ``redraws``: ``redraws.workers`` where there are
+        copies to trace and ``side_by_side`` allows, else no process."""
+        return cls(redraws.workers if redraws.copies > 0 and side_by_side else 1)
 
     def map(self, fn: Callable[[J], R], jobs: Sequence[J]) -> list[R]:
         """``[fn(job) for job in jobs]``, the jobs shared between the caller and the workers.

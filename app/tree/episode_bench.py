@@ -6,7 +6,8 @@ tier, so that a tier's scenes are the same whatever other tiers are run. Tiers a
 and the stress tiers ``stress6`` and ``stress8`` (tier-4 statistics with 6 or 8 cables and
 four hubs). Trials run in ``workers`` processes; the results do not depend on their number.
 With one, each trial traces its pictures' redraws side by side (perception's
-``redraws.workers``); with more, each trial traces them one after another.
+``redraws.workers``); with more, each trial traces them one after another (a pool's worker
+starts no draw pool of its own, :class:`app.perception.draw_pool.DrawPool`).
 
 Per tier it reports (CONTRACTS.md §4): the mean percent correct before the first primitive
 (initial) and at the end (final) with their standard deviations, the mean of each trial's
@@ -62,8 +63,6 @@ class TrialSpec:
     clutter: str
     config_paths: tuple[str | None, str | None, str | None]
     method: str = "trace"
-    # processes tracing each picture's redraws (None: perception's redraws.workers)
-    draw_workers: int | None = None
 
 
 def parse_tiers(text: str) -> list[str]:
@@ -113,9 +112,6 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     row: dict[str, Any] = {"tier": spec.tier_key, "seed": spec.seed}
     try:
         config = replace(load_trace_config(*spec.config_paths), method=spec.method)
-        if spec.draw_workers is not None:
-            redraws = replace(config.perception.redraws, workers=spec.draw_workers)
-            config = replace(config, perception=replace(config.perception, redraws=redraws))
         episode = run_sim_episode(
             SimEpisodeSpec(spec.tier, spec.seed, spec.clutter, spec.n_cables), config
         )
@@ -244,9 +240,6 @@ def run_episode_bench(
     """Run the bench (see the module docstring) with ``method`` (``"trace"``, or
     ``"one-way"``: the baseline); returns the bench.json document."""
     specs = trial_specs(tiers, per_tier, clutter, seed, config_paths, method)
-    if workers > 1:
-        # the trials keep the cores busy; a trial's processes could not start processes
-        specs = [replace(spec, draw_workers=1) for spec in specs]
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     trials_file = out_dir / "trials.json"

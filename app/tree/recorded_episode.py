@@ -18,13 +18,6 @@ from app.tree.tree_config import TraceConfig
 from skills.projection import TableProjection
 
 
-def episode_draw_pool(config: TraceConfig) -> DrawPool:
-    """The pool that traces an episode's pictures' redraws: ``redraws.workers`` processes
-    (none without redraws). Made early, its workers' imports run beside the scene's setup."""
-    redraws = config.step_perception.redraws
-    return DrawPool(redraws.workers if redraws.copies > 0 else 1)
-
-
 def run_recorded_episode(
     config: TraceConfig,
     backend: GatedBackend,
@@ -43,7 +36,7 @@ def run_recorded_episode(
     ``run_dir``, write the run folder. Returns the episode and its final metrics (None
     without a run folder). Each step's redraws are traced by ``draws``, one pool kept for the
     episode (:mod:`app.perception.draw_pool`; the caller's, or else
-    :func:`episode_draw_pool`'s, closed at the end)."""
+    one of its own for the step perception's redraws, closed at the end)."""
     writer = EpisodeWriter(run_dir) if run_dir is not None else None
 
     def step_done(record: StepRecord) -> None:
@@ -54,7 +47,7 @@ def run_recorded_episode(
 
     root = create_root(config)
     own_pool = draws is None
-    pool = episode_draw_pool(config) if draws is None else draws
+    pool = DrawPool.for_redraws(config.step_perception.redraws) if draws is None else draws
     try:
         runner = EpisodeRunner(
             root,

@@ -17,6 +17,7 @@ from app.backends.camera_projection import CameraTableProjection
 from app.backends.factory import make_backend
 from app.evaluation.ground_truth import SceneGroundTruth
 from app.evaluation.metric import SceneScore, score_scene
+from app.perception.draw_pool import DrawPool
 from app.perception.pipeline import PerceptionResult
 from app.robot.kinematics import YumiKinematics
 from app.sim.camera import Camera, load_camera_config
@@ -24,7 +25,7 @@ from app.sim.cell_config import load_cell_config
 from app.sim.ground_truth import scene_ground_truth
 from app.sim.sim_scene import make_sim_scene
 from app.tree.episode import EpisodeResult, StepRecord
-from app.tree.recorded_episode import episode_draw_pool, run_recorded_episode
+from app.tree.recorded_episode import run_recorded_episode
 from app.tree.tree_config import TraceConfig
 
 log = logging.getLogger(__name__)
@@ -68,7 +69,7 @@ def run_sim_episode(
     """Run one episode (see the module docstring); with ``run_dir``, write its run folder
     (app/output/episode_files.py). ``display`` gets the tree's text whenever it changes."""
     # the redraws' workers start their imports while the scene is laid out
-    draws = episode_draw_pool(config)
+    draws = DrawPool.for_redraws(config.step_perception.redraws)
     try:
         cell = load_cell_config()
         camera_cfg = load_camera_config()

@@ -5,6 +5,7 @@ is reported, never waited for."""
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import operator
 import os
 import time
@@ -33,6 +34,18 @@ def test_one_worker_or_fewer_means_no_process_and_the_count_is_capped_at_the_cor
     assert IN_PROCESS.workers == 1
     with DrawPool(10_000) as many:
         assert many.workers == (os.cpu_count() or 1)
+
+
+def _workers_of_a_pool_made_here(_: int) -> int:
+    return DrawPool(2).workers
+
+
+@needs_two_cores
+def test_a_pool_made_in_a_daemonic_worker_starts_no_process():
+    """A bench's trials run in a multiprocessing pool's daemonic workers, which may not start
+    processes: their draw pools trace in the trial's own process."""
+    with multiprocessing.get_context("spawn").Pool(1) as trials:
+        assert trials.map(_workers_of_a_pool_made_here, [0]) == [1]
 
 
 @needs_two_cores
