@@ -141,11 +141,11 @@ def test_a_dilation_in_a_generated_scene_spreads_its_cluster_and_repeats_in_a_wo
     from app.tree.tree_config import load_trace_config
 
     config = load_trace_config()
-    # Tier 4, seed 5: the closed-loop bench's scene 504015, whose second point is a cluster.
-    records, rows = run_dilation_bench(["4"], 1, 1, 5, config, tmp_path, pictures=True)
+    # Tier 4, seed 3: the closed-loop bench's scene 304009, whose fourth point is a cluster.
+    records, rows = run_dilation_bench(["4"], 1, 1, 3, config, tmp_path, pictures=True)
     assert (tmp_path / "dilation_bench.json").is_file()
     assert [p.name for p in tmp_path.glob("dilation_*.png")] == [
-        f"dilation_504015_{r.point}.png" for r in records
+        f"dilation_304009_{r.point}.png" for r in records
     ]
     assert len(records) == 1 and rows[0]["planned"] == 1
     (r,) = records
@@ -153,6 +153,6 @@ def test_a_dilation_in_a_generated_scene_spreads_its_cluster_and_repeats_in_a_wo
     assert r.clearance_after_widths is not None and r.free_share_after is not None
     assert r.clearance_after_widths > r.clearance_before_widths + 1.0
     assert r.free_share_after > r.free_share_before
-    again, _ = run_dilation_bench(["4"], 1, 1, 5, config, workers=2)  # in a worker process
+    again, _ = run_dilation_bench(["4"], 1, 1, 3, config, workers=2)  # in a worker process
     same = [{k: v for k, v in vars(x).items() if k != "wall_s"} for x in again]
     assert same == [{k: v for k, v in vars(x).items() if k != "wall_s"} for x in records]
