@@ -156,6 +156,10 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         points_by_step=[len(s.result.divergence_points) for s in result.steps],
         paired_share_by_step=[_paired_share(s.result) for s in result.steps],
         connector_end_share_by_step=[_connector_end_share(s.result) for s in result.steps],
+        # each trace's [start connector, end connector or None], and the objects that hide a
+        # cable: with these an end rule can be worked out from the records
+        trace_ends_by_step=[_trace_ends(s.result) for s in result.steps],
+        hiding_objects_by_step=[_hiding_objects(s.result) for s in result.steps],
         primitive_by_step=[
             s.action.primitive.value if s.action and s.action.primitive else None
             for s in result.steps
@@ -166,6 +170,17 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         wall_s_by_step=[round(s.wall_s, 3) for s in result.steps],
     )
     return row
+
+
+def _trace_ends(result: PerceptionResult) -> list[list[int | None]]:
+    return sorted(
+        ([t.start_connector, t.end_connector] for t in result.traces),
+        key=lambda e: (e[0], -1 if e[1] is None else e[1]),
+    )
+
+
+def _hiding_objects(result: PerceptionResult) -> int:
+    return sum(bool(o.occludes or o.hides_cable) for o in result.objects)
 
 
 def _paired_share(result: PerceptionResult) -> float:

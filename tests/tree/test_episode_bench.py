@@ -126,6 +126,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
         cables = [SimpleNamespace(resolved=True, connectors=p) for p in pairs]
         cables.append(SimpleNamespace(resolved=False, connectors=(2, None)))
         stops = [StopReason.CONNECTOR] * 3 + [StopReason.LOST]
+        trace_ends = [(3, 0), (0, 1), (1, 0), (2, None)]
         result = SimpleNamespace(
             cables=cables,
             connectors=connectors,
@@ -133,7 +134,11 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
             untraced=SimpleNamespace(share=untraced),
             divergence_points=[None] * points,
             paired_connectors={c for p in pairs for c in p},
-            traces=[SimpleNamespace(stop=s) for s in stops],
+            traces=[
+                SimpleNamespace(stop=s, start_connector=a, end_connector=b)
+                for s, (a, b) in zip(stops, trace_ends, strict=True)
+            ],
+            objects=[SimpleNamespace(occludes=index == 0, hides_cable=False)],
         )
         action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
@@ -166,6 +171,8 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     assert row["paired_share_by_step"] == [0.5, 1.0, 0.5]
     assert row["connector_end_share_by_step"] == [0.75, 0.75, 0.75]
     assert row["wall_s_by_step"] == [0.4, 2.25, 1.5]
+    assert row["trace_ends_by_step"][0] == [[0, 1], [1, 0], [2, None], [3, 0]]
+    assert row["hiding_objects_by_step"] == [1, 0, 0]
     assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
     assert row["ended_resolved_wrong"] is False
     json.dumps(row)
