@@ -1,5 +1,6 @@
 """Terminate check: the episode ends when every cable is resolved and consistent, when the
-traces explain the picture (next to no cable on no trace, no object hiding one), or at T_max."""
+traces explain the picture (next to no cable on no trace, no object hiding one; from
+``explained_from_step`` on), or at T_max."""
 
 from __future__ import annotations
 
@@ -36,6 +37,12 @@ class TerminateCheck(py_trees.behaviour.Behaviour):
             self.cfg.same_place_widths * max(result.cable_width_px, 1.0),
         )
         step = self.bb.get(keys.STEP)
+        if explained and step < self.cfg.explained_from_step:
+            explained = False
+            why = (
+                f"{why}; the traces explain the picture, but that end applies from step "
+                f"{self.cfg.explained_from_step} on"
+            )
         if done:
             self.bb.set(keys.END, EpisodeEnd(EndReason.RESOLVED, why))
         elif explained:

@@ -12,6 +12,12 @@ max_steps: 10
 # higher a trial on average than the paper's rule alone (-0.4, +4.3, +12.8, -1.5 and +2.6 by
 # set), after a sixth to about half of the primitives, in far less time [0..1]
 explained_max_untraced_share: 0.005
+# ... from this step on: 0 from the first picture, 1 once the tree has acted once (a step is
+# a primitive: a push, a dilation or a declutter); before it an explained picture is acted
+# on like any other. Measured without objects over 108 trials of seeds 36-40 (README, "When
+# to stop"), 1 ended +0.4 / +3.3 / +5.1 / -3.1 points a trial on tiers 1-4 against 0
+# (+1.5 on average, +0.7 on the 96 it was not noticed on), for about one primitive more [0..100]
+explained_from_step: 1
 # each step's picture is traced with this many noisy copies too (2 grey levels of seeded
 # noise), and the draw that leaves the least cable untraced is kept, ties broken by the
 # junction guide asked along the traces run backwards (perception's redraws, README

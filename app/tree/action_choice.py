@@ -25,10 +25,12 @@ the step's action, and every skipped one is recorded with the reason.
 **Explained** (:func:`is_explained`, on with the shipped ``explained_max_untraced_share``;
 0 turns it off): the episode also ends, pairs resolved or not, when next to no cable in the
 picture lies on no trace and no object hides a cable (but for objects no declutter could take
-off earlier in the episode: no primitive will uncover what they hide). A push or a dilation
-from such a step
-re-draws the answer more often than it mends it, so ending there ends about as high or
-higher, after a fraction of the primitives (README, "When to stop").
+off earlier in the episode: no primitive will uncover what they hide), from the tree's
+``explained_from_step`` on (the shipped 1: once the tree has acted once, so that the first
+picture of cables as they were dropped is pushed or dilated at least once; the terminate
+check applies it). A push or a dilation from such a step re-draws the answer more often
+than it mends it, so ending there ends about as high or higher, after a fraction of the
+primitives (README, "When to stop").
 
 **Done** (:func:`is_consistent`): every connector in a resolved pair, no divergence point
 left but contacts of resolved pairs, and those only once the pairing has come out the same

@@ -26,6 +26,12 @@ class TreeConfig:
         "an episode also ends when at most this share of the picture's cable lies on no trace "
         "and no object hides a cable (0: only when every pair is resolved)",
     )
+    explained_from_step: int = bounded(
+        0,
+        100,
+        "the explained-picture end applies from this step on (0: from the first picture; 1: "
+        "only once the tree has acted at least once)",
+    )
     redraws: int = bounded(
         0,
         16,

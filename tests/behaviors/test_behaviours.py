@@ -158,9 +158,11 @@ def test_terminate_check_ends_where_the_traces_explain_the_picture(
 ):
     """The shallow scene's pairs are not resolved, but every stretch of its cable lies on a
     trace: with the explained-picture end on, the episode ends there; with cable left
-    untraced, or an object on a cable, or the rule off (the shipped default), the tree acts."""
+    untraced, or an object on a cable, or the rule off, the tree acts. The shipped end
+    applies once the tree has acted (from step 1): at the first picture the tree acts."""
+    assert explained_cfg.tree.explained_from_step == 1
     check = TerminateCheck(explained_cfg.tree)
-    result = _perceived(board, shallow_scene, explained_cfg)
+    result = _perceived(board, shallow_scene, explained_cfg, step=1)
     assert len(result.paired_connectors) < len(result.connectors)
     assert result.untraced.share <= explained_cfg.tree.explained_max_untraced_share
     check.tick_once()
@@ -183,7 +185,15 @@ def test_terminate_check_ends_where_the_traces_explain_the_picture(
     assert acts(explained_cfg.tree, dataclasses.replace(result, untraced=untraced))
     off = dataclasses.replace(explained_cfg.tree, explained_max_untraced_share=0.0)
     assert acts(off, result)
-    hidden = _perceived(board, _with_box(shallow_scene), explained_cfg)
+    # At the first picture the shipped end waits for one primitive; from step 0 it ends there.
+    board.set(keys.STEP, 0)
+    assert acts(explained_cfg.tree, result)
+    first = TerminateCheck(explained_cfg.tree)
+    first.tick_once()
+    assert first.status is Status.FAILURE and "applies from step 1 on" in first.feedback_message
+    assert not acts(dataclasses.replace(explained_cfg.tree, explained_from_step=0), result)
+    assert board.get(keys.END).reason is EndReason.EXPLAINED
+    hidden = _perceived(board, _with_box(shallow_scene), explained_cfg, step=1)
     assert any(o.occludes for o in hidden.objects)
     assert hidden.untraced.share <= explained_cfg.tree.explained_max_untraced_share
     assert acts(explained_cfg.tree, hidden)

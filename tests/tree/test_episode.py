@@ -35,19 +35,26 @@ def test_an_ambiguous_scene_gets_a_push_at_its_divergence_point(
     assert all(m.arm == action.arm for m in fake.motions[: len(fake.motions)])
 
 
-def test_an_explained_scene_ends_at_once_though_its_pairs_are_unresolved(
+def test_an_explained_scene_ends_after_one_push_though_its_pairs_are_unresolved(
     explained_cfg, fake, kin, shallow_scene
 ):
-    """With the explained-picture end on, a picture whose cable all lies on traces ends the
-    episode before any motion, pairs resolved or not."""
+    """With the shipped end, a picture whose cable all lies on traces ends the episode once
+    the tree has acted once (one push here), pairs resolved or not; with the explained end
+    from the first picture (``explained_from_step: 0``) before any motion."""
     fake.show(shallow_scene)
     episode = run_episode(explained_cfg, fake, kin)
     assert episode.end.reason is EndReason.EXPLAINED
     first = episode.steps[0]
     assert first.result.divergence_points
     assert len(first.result.paired_connectors) < len(first.result.connectors)
-    assert len(episode.steps) == 1 and first.action is None
-    assert fake.motions == [] and fake.gripper_commands == []
+    assert len(episode.steps) == 2 and first.action.primitive is Primitive.PUSH
+    assert episode.steps[1].action is None and fake.motions
+
+    still = FakeBackend({arm: kin.arm_joints(arm) for arm in ARMS}, image=shallow_scene)
+    episode = run_episode(with_tree(explained_cfg, explained_from_step=0), still, kin)
+    assert episode.end.reason is EndReason.EXPLAINED
+    assert len(episode.steps) == 1 and episode.steps[0].action is None
+    assert still.motions == [] and still.gripper_commands == []
 
 
 def test_a_primitive_that_changed_nothing_is_never_repeated_there(
