@@ -13,6 +13,8 @@ One pass of the tree is one step of an episode::
           Declutter?                (sequence)
             Occlusion check         an object hides part of a cable
             Declutter               pick it (and one more, by the other arm) and put it aside
+          Terminate check again     the same check, once a declutter found that no arm can
+                                    take the objects left (they no longer hold the end back)
           Resolve divergence        (sequence)
             Classify                choose the point and plan its primitive
             Primitive               (selector)
@@ -67,8 +69,11 @@ def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:
         memory=True,
         children=[ClassifyDivergence(tree_cfg, robot_cfg), primitive],
     )
+    # A declutter that can take none of the objects marks them out of reach; the picture may
+    # count as explained now, and then the step must not go on to push or dilate.
+    check_again = TerminateCheck(tree_cfg, name="Terminate check again")
     act = py_trees.composites.Selector(
-        "Act", memory=True, children=[declutter, resolve, NothingToDo()]
+        "Act", memory=True, children=[declutter, check_again, resolve, NothingToDo()]
     )
     finish_or_act = py_trees.composites.Selector(
         "Terminate or act", memory=True, children=[TerminateCheck(tree_cfg), act]

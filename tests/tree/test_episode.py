@@ -4,6 +4,7 @@ it could not do, recovers from a failed motion and ends cleanly on a backend fau
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from app.backends.backend import BackendError
@@ -55,6 +56,24 @@ def test_an_explained_scene_ends_after_one_push_though_its_pairs_are_unresolved(
     assert episode.end.reason is EndReason.EXPLAINED
     assert len(episode.steps) == 1 and episode.steps[0].action is None
     assert still.motions == [] and still.gripper_commands == []
+
+
+def test_an_object_no_arm_can_take_ends_the_step_explained_without_a_push(
+    explained_cfg, fake, kin, shallow_scene
+):
+    """An explained picture but for an object wider than the open gripper on a cable: the
+    declutter refuses it, and the same step ends explained (the object cannot be taken off)
+    instead of going on to push the cables."""
+    image = shallow_scene.copy()
+    cv2.rectangle(image, (430, 220), (560, 330), (200, 150, 140), -1)  # wider than the open gripper
+    fake.show(image)
+    episode = run_episode(with_tree(explained_cfg, explained_from_step=0), fake, kin)
+    assert episode.end.reason is EndReason.EXPLAINED, episode.end.message
+    assert "cannot be taken off" in episode.end.message
+    (only,) = episode.steps
+    assert any(o.occludes or o.hides_cable for o in only.result.objects)
+    assert only.action is not None and only.action.primitive is None and only.action.refusals
+    assert fake.motions == [] and fake.gripper_commands == []
 
 
 def test_a_primitive_that_changed_nothing_is_never_repeated_there(
