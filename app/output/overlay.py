@@ -44,7 +44,7 @@ def _draw_objects(out: np.ndarray, result: PerceptionResult, unit: float) -> Non
     font = cv2.FONT_HERSHEY_SIMPLEX
     for obj in result.objects:
         pts = np.round(obj.polygon).astype(np.int32).reshape(-1, 1, 2)
-        hides = bool(obj.occludes) or obj.hides_cable
+        hides = obj.hides_any_cable
         line = max(2, int(round((3.0 if hides else 1.5) * unit)))
         cv2.polylines(out, [pts], True, OBJECT_COLOUR, line + 2, cv2.LINE_AA)
         cv2.polylines(out, [pts], True, (0, 0, 0), max(1, line // 2), cv2.LINE_AA)

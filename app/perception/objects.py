@@ -81,6 +81,11 @@ class SceneObject:
     # there: it may hide a cable even when ``occludes`` is empty.
     hides_cable: bool = False
 
+    @property
+    def hides_any_cable(self) -> bool:
+        """It hides part of a trace or a cable enters it."""
+        return bool(self.occludes) or self.hides_cable
+
 
 def _odd(n: float) -> int:
     k = max(3, round(n))

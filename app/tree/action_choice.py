@@ -162,7 +162,7 @@ def is_explained(
     if n == 0:
         return False, "no connector found in the image"
     # An object a cable runs under hides some of the picture's cable, traced or not.
-    hiding = [o for o in result.objects if o.occludes or o.hides_cable]
+    hiding = [o for o in result.objects if o.hides_any_cable]
     stuck = [
         o for o in hiding if any(math.dist(o.centre_xy, xy) <= place_px for xy in untakeable_xy)
     ]

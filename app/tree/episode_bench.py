@@ -159,7 +159,9 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         # each trace's [start connector, end connector or None], and the objects that hide a
         # cable: with these an end rule can be worked out from the records
         trace_ends_by_step=[_trace_ends(s.result) for s in result.steps],
-        hiding_objects_by_step=[_hiding_objects(s.result) for s in result.steps],
+        hiding_objects_by_step=[
+            sum(o.hides_any_cable for o in s.result.objects) for s in result.steps
+        ],
         primitive_by_step=[
             s.action.primitive.value if s.action and s.action.primitive else None
             for s in result.steps
@@ -173,14 +175,8 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
 
 
 def _trace_ends(result: PerceptionResult) -> list[list[int | None]]:
-    return sorted(
-        ([t.start_connector, t.end_connector] for t in result.traces),
-        key=lambda e: (e[0], -1 if e[1] is None else e[1]),
-    )
-
-
-def _hiding_objects(result: PerceptionResult) -> int:
-    return sum(bool(o.occludes or o.hides_cable) for o in result.objects)
+    """[start, end or None] of each trace, by start connector (one trace from each)."""
+    return sorted(([t.start_connector, t.end_connector] for t in result.traces), key=lambda e: e[0])
 
 
 def _paired_share(result: PerceptionResult) -> float:

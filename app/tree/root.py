@@ -12,9 +12,11 @@ One pass of the tree is one step of an episode::
         Act                         (selector: the first option that runs a primitive)
           Declutter?                (sequence)
             Occlusion check         an object hides part of a cable
-            Declutter               pick it (and one more, by the other arm) and put it aside
-          Terminate check again     the same check, once a declutter found that no arm can
-                                    take the objects left (they no longer hold the end back)
+            Declutter or end        (selector)
+              Declutter             pick it (and one more, by the other arm) and put it aside
+              Terminate check again the same check, once the declutter found that no arm
+                                    can take the objects left (they no longer hold the end
+                                    back)
           Resolve divergence        (sequence)
             Classify                choose the point and plan its primitive
             Primitive               (selector)
@@ -53,8 +55,18 @@ def _trace_stage(config: TraceConfig) -> BidirectionalTrace:
 def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:
     """The tree of one step (see the module docstring), built from ``config``."""
     tree_cfg, robot_cfg = config.tree, config.robot
+    # A declutter that can take none of the objects marks them out of reach; the picture may
+    # count as explained now, and then the step must not go on to push or dilate.
+    declutter_or_end = py_trees.composites.Selector(
+        "Declutter or end",
+        memory=True,
+        children=[
+            Declutter(tree_cfg, robot_cfg),
+            TerminateCheck(tree_cfg, name="Terminate check again"),
+        ],
+    )
     declutter = py_trees.composites.Sequence(
-        "Declutter?", memory=True, children=[OcclusionCheck(), Declutter(tree_cfg, robot_cfg)]
+        "Declutter?", memory=True, children=[OcclusionCheck(), declutter_or_end]
     )
     primitive = py_trees.composites.Selector(
         "Primitive",
@@ -69,11 +81,8 @@ def create_root(config: TraceConfig) -> py_trees.behaviour.Behaviour:
         memory=True,
         children=[ClassifyDivergence(tree_cfg, robot_cfg), primitive],
     )
-    # A declutter that can take none of the objects marks them out of reach; the picture may
-    # count as explained now, and then the step must not go on to push or dilate.
-    check_again = TerminateCheck(tree_cfg, name="Terminate check again")
     act = py_trees.composites.Selector(
-        "Act", memory=True, children=[declutter, check_again, resolve, NothingToDo()]
+        "Act", memory=True, children=[declutter, resolve, NothingToDo()]
     )
     finish_or_act = py_trees.composites.Selector(
         "Terminate or act", memory=True, children=[TerminateCheck(tree_cfg), act]

@@ -138,7 +138,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
                 SimpleNamespace(stop=s, start_connector=a, end_connector=b)
                 for s, (a, b) in zip(stops, trace_ends, strict=True)
             ],
-            objects=[SimpleNamespace(occludes=index == 0, hides_cable=False)],
+            objects=[SimpleNamespace(hides_any_cable=index == 0)],
         )
         action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
