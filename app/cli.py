@@ -292,7 +292,7 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
         )
         for name, value in rows
     ]
-    _write_table(shown, f"({args.n} random targets in the workspace box, seed {args.seed})")
+    _write_table(shown, f"({args.n} random targets in the workspace, seed {args.seed})")
     return 0
 
 

@@ -61,9 +61,9 @@ egm:
 
 # Where both arms wait while the camera takes each picture (app/backends/clear_view.py): the
 # real camera sees the arms, which at home hang over the workspace. Here each TCP is raised to
-# 0.44 m, 0.22 m to its side, at the workspace box's near edge (x 0.165 m), with the elbow
+# 0.44 m, 0.22 m to its side, at the workspace's near edge (x 0.165 m), with the elbow
 # out to the side: every joint and the TCP lie at least 3 cm outside the image, and the moves
-# from home and back pass the safety gate (the box included). Controller numbering, radians
+# from home and back pass the safety gate (the workspace included). Controller numbering, radians
 # (right arm: -30.3, -76.5, 59.9, -20.6, 63.4, 15.3, -63.2 deg; the left arm mirrors it).
 view_posture:
   left:

@@ -6,7 +6,7 @@
 #
 # Cell layout: the robot stands on its own stand at the middle of one long side of the table,
 # facing it; the table top is 0.1 m above the robot's foot and its near edge is 0.15 m in
-# front of the robot's base origin. The arms reach the workspace box below from above.
+# front of the robot's base origin. The arms reach the workspace below from above.
 
 # the robot model, relative to this file
 urdf_file: yumi.urdf
@@ -17,16 +17,25 @@ table:
   # height of the table top [-1..2]
   surface_z_m: 0.20
 
-# Every TCP sample of every motion stays inside this box. Its footprint, 0.40 m deep x
-# 0.90 m wide (3,600 cm^2), is the part of the table both arms together reach with the
-# gripper pointing down at every yaw, from the push height up to z_max_m (checked by
-# tests/robot/test_kinematics.py). A 0.55 x 1.0 m (5,500 cm^2) box does not fit the YuMi's
-# reach with the gripper pointing down: its far corners are out of reach of either arm.
+# Every TCP sample of every motion stays inside this region: a convex footprint on the
+# table, its corners (x, y) in order round it, between z_min_m and z_max_m. It is the part
+# of the 0.55 x 1.0 m cable area (x 0.15-0.70, y -0.50-0.50) that one arm or the other
+# reaches with the gripper pointing down at every yaw, from the push height up to z_max_m
+# (checked by tests/robot/test_kinematics.py), about 2 cm inside the measured reach: the
+# far edge lies 0.67-0.68 m out in the middle (|y| <= 0.2) and falls off to 0.51 m at the
+# side edges; the far corners beyond it are out of both arms' reach. 4,600 cm^2.
 workspace:
-  x_min_m: 0.15
-  x_max_m: 0.55
-  y_min_m: -0.45
-  y_max_m: 0.45
+  footprint_xy_m:
+    - [0.15, -0.50]
+    - [0.49, -0.50]
+    - [0.57, -0.40]
+    - [0.62, -0.30]
+    - [0.65, -0.20]
+    - [0.65, 0.20]
+    - [0.62, 0.30]
+    - [0.57, 0.40]
+    - [0.49, 0.50]
+    - [0.15, 0.50]
   # at most the contact floor (table top + push height)
   z_min_m: 0.20
   z_max_m: 0.45
@@ -98,7 +107,7 @@ ik:
   # after the warm start and the nominal posture, attempts from this many postures drawn
   # uniformly over the joint ranges (mirrored for the left arm) [0..50]
   restarts: 10
-  # seed of those postures' generator; with it the restarts cover the workspace box [0..2^31-1]
+  # seed of those postures' generator; with it the restarts cover the workspace [0..2^31-1]
   restart_seed: 7
   # damping of the least-squares step [1e-6..1]
   damping: 0.02

@@ -38,10 +38,11 @@ unblock_radius_widths: 2.0
 objects_per_declutter: 2
 # a dropped object's outline stays this far from every cable, hub and other object [0..50]
 drop_clearance_widths: 3.0
-# drop points are searched on a grid of the workspace box with this spacing, metres [0.005..0.2]
+# drop points are searched on a grid over the workspace with this spacing, metres
+# [0.005..0.2]
 drop_grid_m: 0.02
-# ... at least this far inside the box's sides, metres, so that the arm reaches them with room
-# to spare [0..0.2]
+# ... at least this far inside the workspace footprint's edges, metres, so that the arm
+# reaches them with room to spare [0..0.2]
 drop_margin_m: 0.05
 # while a motion runs, the backend's clock is advanced this much between ticks, seconds
 # (simulated time in the pybullet cell, a wait on the robot) [0.001..1]

@@ -15,8 +15,8 @@ and its height, the skill plans, for the arm of its choice:
    swing the held object low or out of the workspace), open the gripper, a joint move home.
    The caller may give one drop point per arm (each on its own arm's side of the table).
 
-The safety gate keeps every TCP sample inside the workspace box, so the drop point is a
-table point inside the box (its edge region, away from the cables), passed in by the caller.
+The safety gate keeps every TCP sample inside the workspace, so the drop point is a table
+point inside its footprint (its edge region, away from the cables), passed in by the caller.
 Steps 2 and 4 are contact moves: the grasp may go below the free-move floor.
 """
 

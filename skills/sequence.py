@@ -166,7 +166,7 @@ class SequenceBuilder:
     def approach(self, position: Sequence[float] | np.ndarray, yaw_rad: float, what: str) -> None:
         """To ``position`` with the gripper down at ``yaw_rad``: a joint move there, or, when
         the gate refuses it (a joint move's tool path is not straight: it can dip under the
-        free-move floor or bulge out of the workspace box), a joint move to a transit height
+        free-move floor or bulge out of the workspace), a joint move to a transit height
         :data:`TRANSIT_RISE_M` above it (and above where the arm is) and a straight line down.
         Both ways are checked whole; when neither passes, both reasons are raised."""
         target = np.asarray(position, dtype=float)

@@ -1,6 +1,6 @@
 """Speed of the robot's kinematics: IK, FK and trajectory planning, as named timings.
 
-:func:`kinematics_benchmark` draws ``n`` random targets in the workspace box (gripper down,
+:func:`kinematics_benchmark` draws ``n`` random targets in the workspace (gripper down,
 random yaw) from ``seed`` and times:
 
 - IK cold: from the nominal posture (the restarts included when they are needed), for the arm
@@ -69,6 +69,8 @@ def kinematics_benchmark(
     solved = 0
     for _ in range(n):
         target = rng.uniform(lo, hi)
+        while not ws.holds_xy(float(target[0]), float(target[1])):
+            target = rng.uniform(lo, hi)  # drawn again until inside the footprint
         yaw = float(rng.uniform(-np.pi, np.pi))
         # the arm on the target's side, else the other one (near the body, past the middle)
         for arm in ("right", "left") if target[1] <= 0 else ("left", "right"):

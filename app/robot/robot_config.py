@@ -19,6 +19,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from app.config_schema import bounded, build_section, read_yaml
 from app.errors import ConfigError
 
@@ -43,25 +45,75 @@ class TableConfig:
 
 @dataclass(frozen=True)
 class WorkspaceConfig:
-    """The box, in the world frame, that every TCP sample of every motion must stay inside."""
+    """The region, in the world frame, that every TCP sample of every motion must stay inside:
+    a convex footprint on the table (its corners ``(x, y)`` in order round it) between two
+    heights. ``x_min_m`` .. ``y_max_m`` are the footprint's bounds."""
 
-    x_min_m: float = bounded(-2.0, 2.0, "near edge (towards the robot)")
-    x_max_m: float = bounded(-2.0, 2.0, "far edge")
-    y_min_m: float = bounded(-2.0, 2.0, "right edge, seen from the robot")
-    y_max_m: float = bounded(-2.0, 2.0, "left edge, seen from the robot")
+    footprint_xy_m: tuple[tuple[float, float], ...] = bounded(
+        -2.0, 2.0, "corners (x, y) of the convex footprint, in order round it"
+    )
     z_min_m: float = bounded(-1.0, 3.0, "bottom, at most the contact floor")
     z_max_m: float = bounded(-1.0, 3.0, "top")
 
-    def holds_xy(self, x_m: float, y_m: float) -> bool:
-        """Whether the table point (x, y) lies inside the box's footprint."""
-        return self.x_min_m <= x_m <= self.x_max_m and self.y_min_m <= y_m <= self.y_max_m
+    @property
+    def x_min_m(self) -> float:
+        return min(p[0] for p in self.footprint_xy_m)
+
+    @property
+    def x_max_m(self) -> float:
+        return max(p[0] for p in self.footprint_xy_m)
+
+    @property
+    def y_min_m(self) -> float:
+        return min(p[1] for p in self.footprint_xy_m)
+
+    @property
+    def y_max_m(self) -> float:
+        return max(p[1] for p in self.footprint_xy_m)
+
+    def inside_depth_m(self, xy: np.ndarray) -> np.ndarray:
+        """How far each table point of ``xy`` (N, 2) lies inside the footprint, metres: the
+        distance to the nearest edge's line, negative outside."""
+        corners = np.asarray(self.footprint_xy_m, dtype=float)
+        edges = np.roll(corners, -1, axis=0) - corners
+        # inward normals: to the left of each edge when the corners go anticlockwise
+        sign = 1.0 if _signed_area(corners) > 0 else -1.0
+        normals = sign * np.column_stack([-edges[:, 1], edges[:, 0]])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        pts = np.atleast_2d(np.asarray(xy, dtype=float))
+        depth = np.einsum("nek,ek->ne", pts[:, None, :] - corners[None], normals)
+        return depth.min(axis=1)
+
+    def holds_xy(self, x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
+        """Whether the table point (x, y) lies inside the footprint, at least ``margin_m``
+        from its edges."""
+        return bool(self.inside_depth_m(np.array([[x_m, y_m]]))[0] >= margin_m - 1e-12)
+
+    def holds(self, points: np.ndarray) -> np.ndarray:
+        """Which of the points (N, 3) lie inside the region (footprint and heights)."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        return (
+            (self.inside_depth_m(pts[:, :2]) >= -1e-12)
+            & (pts[:, 2] >= self.z_min_m)
+            & (pts[:, 2] <= self.z_max_m)
+        )
 
     def footprint_text(self) -> str:
-        """The footprint for messages: ``x [a, b], y [c, d] m``."""
+        """The footprint for messages: ``x [a, b], y [c, d] m``, and ``without its far
+        corners`` where it is not the whole rectangle of its bounds."""
+        box = (self.x_max_m - self.x_min_m) * (self.y_max_m - self.y_min_m)
+        area = abs(_signed_area(np.asarray(self.footprint_xy_m, dtype=float)))
+        cut = "" if area >= box * (1 - 1e-9) else ", less the corners beyond the arms' reach"
         return (
             f"x [{self.x_min_m:.2f}, {self.x_max_m:.2f}], "
-            f"y [{self.y_min_m:.2f}, {self.y_max_m:.2f}] m"
+            f"y [{self.y_min_m:.2f}, {self.y_max_m:.2f}] m{cut}"
         )
+
+
+def _signed_area(corners: np.ndarray) -> float:
+    """The shoelace area of the polygon ``corners`` (N, 2): positive when anticlockwise."""
+    x, y = corners[:, 0], corners[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
 
 
 @dataclass(frozen=True)
@@ -242,15 +294,33 @@ def urdf_joint_limits(urdf: Path) -> dict[str, tuple[float, float, float]]:
     return limits
 
 
+def _check_footprint(corners: tuple[tuple[float, float], ...], key: str) -> None:
+    """A footprint is at least three distinct corners going once round a convex polygon."""
+    pts = np.asarray(corners, dtype=float)
+    if len(pts) < 3:
+        raise RobotConfigError(f"{key}: needs at least 3 corners, got {len(pts)}")
+    edges = np.roll(pts, -1, axis=0) - pts
+    if np.any(np.linalg.norm(edges, axis=1) < 1e-6):
+        raise RobotConfigError(f"{key}: two neighbouring corners are the same point")
+    following = np.roll(edges, -1, axis=0)
+    turns = edges[:, 0] * following[:, 1] - edges[:, 1] * following[:, 0]
+    area = _signed_area(pts)
+    if abs(area) < 1e-6 or np.any(turns * np.sign(area) < -1e-12):
+        raise RobotConfigError(f"{key}: the corners must go once round a convex polygon, in order")
+    # a convex polygon's edges turn one way through one full turn; a star's go round twice
+    headings = np.unwrap(np.arctan2(edges[:, 1], edges[:, 0]))
+    if abs(headings[-1] - headings[0]) >= 2 * np.pi:
+        raise RobotConfigError(f"{key}: the corners must go once round a convex polygon, in order")
+
+
 def _check_consistency(cfg: RobotConfig, where: str) -> None:
     """Cross-key checks: ordered ranges, floors inside the box, limits within the URDF's."""
     ws = cfg.workspace
-    for axis in "xyz":
-        lo, hi = getattr(ws, f"{axis}_min_m"), getattr(ws, f"{axis}_max_m")
-        if lo >= hi:
-            raise RobotConfigError(
-                f"{where}: workspace.{axis}_min_m ({lo}) must be below {axis}_max_m ({hi})"
-            )
+    _check_footprint(ws.footprint_xy_m, f"{where}: workspace.footprint_xy_m")
+    if ws.z_min_m >= ws.z_max_m:
+        raise RobotConfigError(
+            f"{where}: workspace.z_min_m ({ws.z_min_m}) must be below z_max_m ({ws.z_max_m})"
+        )
     if cfg.floor.push_height_m >= cfg.floor.free_move_clearance_m:
         raise RobotConfigError(
             f"{where}: floor.push_height_m ({cfg.floor.push_height_m}) must be below "

@@ -11,9 +11,10 @@ Checks, on every sample:
 - joint position limits (the URDF's), joint velocity and acceleration limits (``robot.yaml``),
   both as sampled and as implied by neighbouring samples (so a jump between two samples cannot
   hide behind zero sampled velocities);
-- the TCP inside the workspace box, and above the floor: the free-move floor, or for a motion
-  marked as a contact move the (lower) push height, never below it (except that a contact move
-  whose arm was pressed below it may climb out, without going lower on the way);
+- the TCP inside the workspace (a convex footprint on the table between two heights), and
+  above the floor: the free-move floor, or for a motion marked as a contact move the (lower)
+  push height, never below it (except that a contact move whose arm was pressed below it may
+  climb out, without going lower on the way);
 - the TCP no faster than the Cartesian speed limit;
 - the two arms' capsules (:data:`~app.robot.kinematics.CAPSULE_RADII_M`) at least the minimum
   distance apart, with the other arm where it is now, or moving along ``concurrent`` at the
@@ -157,15 +158,12 @@ def _tcp_checks(traj: JointTrajectory, tcp: np.ndarray, cfg: RobotConfig) -> lis
     reasons: list[str] = []
     times = traj.times_s
     ws = cfg.workspace
-    lo = np.array([ws.x_min_m, ws.y_min_m, ws.z_min_m])
-    hi = np.array([ws.x_max_m, ws.y_max_m, ws.z_max_m])
-    i = _first((tcp < lo) | (tcp > hi))
+    i = _first(~ws.holds(tcp))
     if i is not None:
         x, y, z = tcp[i]
         reasons.append(
-            f"workspace: TCP at ({x:.3f}, {y:.3f}, {z:.3f}) m, outside the box "
-            f"x [{lo[0]}, {hi[0]}], y [{lo[1]}, {hi[1]}], z [{lo[2]}, {hi[2]}] m, "
-            f"{_at(i, times)}"
+            f"workspace: TCP at ({x:.3f}, {y:.3f}, {z:.3f}) m, outside the workspace "
+            f"({ws.footprint_text()}, z [{ws.z_min_m}, {ws.z_max_m}] m), {_at(i, times)}"
         )
 
     if traj.contact:

@@ -306,6 +306,8 @@ def _drop_spots(
     m = cfg.drop_margin_m
     for x_m in np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m):
         for y_m in np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m):
+            if not ws.holds_xy(float(x_m), float(y_m), m):
+                continue
             u, v = projection.table_to_pixel(float(x_m), float(y_m))
             if not (radius <= u <= result.width - 1 - radius):
                 continue
@@ -372,7 +374,7 @@ def declutter_targets(
                     Primitive.DECLUTTER,
                     xy,
                     f"object {obj.id} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside "
-                    f"the workspace box ({robot_cfg.workspace.footprint_text()})",
+                    f"the workspace ({robot_cfg.workspace.footprint_text()})",
                 )
             )
             continue

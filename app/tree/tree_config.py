@@ -52,7 +52,7 @@ class TreeConfig:
         0.0, 50.0, "a dropped object stays this far from cables, hubs and other objects"
     )
     drop_grid_m: float = bounded(0.005, 0.2, "spacing of the grid drop points are searched on")
-    drop_margin_m: float = bounded(0.0, 0.2, "drop points stay this far inside the workspace box")
+    drop_margin_m: float = bounded(0.0, 0.2, "drop points stay this far inside the workspace")
     tick_period_s: float = bounded(
         0.001, 1.0, "the backend's clock advances this much between ticks while a motion runs"
     )

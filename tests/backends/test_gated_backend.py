@@ -42,7 +42,7 @@ def below_floor(kin: YumiKinematics, cfg: RobotConfig) -> JointTrajectory:
 
 
 def outside_box(kin: YumiKinematics, cfg: RobotConfig) -> JointTrajectory:
-    return joint_to(kin, cfg, ik(kin, "left", [cfg.workspace.x_max_m + 0.05, 0.2, 0.3]))
+    return joint_to(kin, cfg, ik(kin, "left", [cfg.workspace.x_max_m + 0.02, 0.05, 0.3]))
 
 
 def too_fast(kin: YumiKinematics, cfg: RobotConfig) -> JointTrajectory:

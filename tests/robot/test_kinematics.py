@@ -1,5 +1,5 @@
 """YumiKinematics (app/robot/kinematics.py): joint orders, FK, and IK tested by
-forward-then-inverse round trips over the workspace box; unreachable targets are refused
+forward-then-inverse round trips over the workspace; unreachable targets are refused
 with a reason, never an exception."""
 
 from __future__ import annotations
@@ -74,16 +74,19 @@ def _check_solution(kin: YumiKinematics, arm: str, q: np.ndarray, position, rota
     assert rotation_angle(pose.rotation, rotation) < 1 * DEG
 
 
-def test_ik_round_trips_over_the_workspace_box(kin: YumiKinematics, cfg: RobotConfig) -> None:
-    """A grid over the whole box, gripper down at six yaws: the arm on the target's side, or
-    the other where that one cannot reach (next to the body, past the middle)."""
+def test_ik_round_trips_over_the_workspace(kin: YumiKinematics, cfg: RobotConfig) -> None:
+    """A grid over the whole footprint (its corners and its far edge included), gripper down
+    at six yaws, from the contact floor to the top: the arm on the target's side, or the
+    other where that one cannot reach (next to the body, past the middle)."""
     ws = cfg.workspace
-    xs = np.linspace(ws.x_min_m, ws.x_max_m, 5)
-    ys = np.linspace(ws.y_min_m, ws.y_max_m, 7)
+    xs = np.linspace(ws.x_min_m, ws.x_max_m, 6)
+    ys = np.linspace(ws.y_min_m, ws.y_max_m, 9)
+    places = [(x, y) for x, y in itertools.product(xs, ys) if ws.holds_xy(x, y)]
+    places += [tuple(corner) for corner in ws.footprint_xy_m]
     zs = (cfg.contact_floor_z_m, (cfg.contact_floor_z_m + ws.z_max_m) / 2, ws.z_max_m)
     yaws = np.arange(6) * np.pi / 3
     solved = 0
-    targets = list(itertools.product(xs, ys, zs, yaws))
+    targets = [(x, y, z, yaw) for (x, y), z, yaw in itertools.product(places, zs, yaws)]
     for x, y, z, yaw in targets:
         position = np.array([x, y, z])
         for arm in ("right", "left") if y <= 0 else ("left", "right"):

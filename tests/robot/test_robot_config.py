@@ -11,6 +11,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
@@ -66,8 +67,17 @@ def test_shipped_config_loads_with_every_section(shipped: dict[str, Any]) -> Non
     assert Path(cfg.urdf_file).is_absolute() and Path(cfg.urdf_file).is_file()
     assert cfg.contact_floor_z_m < cfg.free_floor_z_m
     ws = cfg.workspace
-    # the box is the reachable part of the table (3,600 cm^2), not the full 5,500 cm^2
-    assert (ws.x_max_m - ws.x_min_m) * (ws.y_max_m - ws.y_min_m) == pytest.approx(0.36)
+    # the footprint is the reachable part of the 0.55 x 1.0 m cable area: its far corners
+    # are cut off
+    assert (ws.x_min_m, ws.x_max_m, ws.y_min_m, ws.y_max_m) == (0.15, 0.65, -0.5, 0.5)
+    grid = np.array(
+        [[x, y] for x in np.linspace(0.15, 0.70, 56) for y in np.linspace(-0.5, 0.5, 101)]
+    )
+    share = float(np.mean(ws.inside_depth_m(grid) >= 0))
+    assert 0.80 < share < 0.87
+    assert not ws.holds_xy(0.60, 0.45) and not ws.holds_xy(0.60, -0.45)
+    assert ws.holds_xy(0.60, 0.0) and ws.holds_xy(0.15, 0.5) and ws.holds_xy(0.30, -0.5, 0.0)
+    assert not ws.holds_xy(0.30, -0.5, 0.01)
 
 
 def test_robot_config_error_is_a_trace_error() -> None:
@@ -100,7 +110,24 @@ def test_bad_keys_are_refused(
 @pytest.mark.parametrize(
     ("keys", "value", "expected"),
     [
-        ("workspace.x_min_m", 0.6, "workspace.x_min_m (0.6) must be below x_max_m"),
+        ("workspace.footprint_xy_m", [[0.2, 0.1], [0.5, 0.1]], "needs at least 3 corners"),
+        (
+            "workspace.footprint_xy_m",
+            [[0.2, -0.3], [0.5, 0.3], [0.5, -0.3], [0.2, 0.3]],
+            "must go once round a convex polygon",
+        ),
+        (
+            "workspace.footprint_xy_m",
+            [[0.2, -0.3], [0.5, -0.3], [0.3, 0.0], [0.5, 0.3], [0.2, 0.3]],
+            "must go once round a convex polygon",
+        ),
+        (
+            "workspace.footprint_xy_m",
+            [[0.2, -0.3], [0.5, -0.3], [0.5, -0.3], [0.2, 0.3]],
+            "two neighbouring corners are the same point",
+        ),
+        ("workspace.footprint_xy_m", [[0.2, 0.1, 0.3]], "expected 2 values, got 3"),
+        ("workspace.z_min_m", 0.5, "workspace.z_min_m (0.5) must be below z_max_m"),
         ("floor.push_height_m", 0.05, "push_height_m (0.05) must be below free_move_clearance_m"),
         ("workspace.z_min_m", 0.21, "workspace.z_min_m (0.21) is above the contact floor"),
         ("workspace.z_max_m", 0.22, "must be above the free-move floor"),

@@ -122,10 +122,18 @@ def test_tcp_speed(kin: YumiKinematics, cfg: RobotConfig) -> None:
     assert "above the limit 0.1 m/s" in reason
 
 
-def test_workspace_box(kin: YumiKinematics, cfg: RobotConfig) -> None:
-    traj = planned(plan_line_move(kin, "right", (0.62, -0.20, 0.30), cfg))
-    reason = refused_for(check_motion(traj, kin, cfg), "workspace: TCP at (0.55")
-    assert "outside the box x [0.15, 0.55]" in reason
+def test_workspace(kin: YumiKinematics, cfg: RobotConfig) -> None:
+    """Out past the far edge in the middle, and past a cut corner, where the box of the
+    footprint's bounds would let it."""
+    traj = planned(plan_line_move(kin, "right", (0.67, -0.05, 0.30), cfg))
+    reason = refused_for(check_motion(traj, kin, cfg), "workspace: TCP at (0.65")
+    assert "outside the workspace (x [0.15, 0.65], y [-0.50, 0.50] m, less the corners" in reason
+    assert "z [0.2, 0.45] m)" in reason
+    corner = planned(plan_line_move(kin, "right", (0.57, -0.44, 0.30), cfg))
+    assert cfg.workspace.x_min_m < 0.57 < cfg.workspace.x_max_m
+    refused_for(check_motion(corner, kin, cfg), "workspace: TCP at (0.5")
+    inside = planned(plan_line_move(kin, "right", (0.60, -0.20, 0.30), cfg))
+    assert check_motion(inside, kin, cfg).ok
 
 
 def test_free_move_floor(kin: YumiKinematics, cfg: RobotConfig) -> None:

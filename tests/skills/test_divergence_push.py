@@ -119,10 +119,10 @@ def test_unreachable_push_is_refused_and_nothing_is_sent(
 def test_push_out_of_the_workspace_is_refused_by_the_gate(
     kin: YumiKinematics, cfg: RobotConfig, projection: AffineProjection
 ) -> None:
-    """Reachable, but the push ends past the workspace box's far edge."""
-    far = cfg.workspace.x_max_m + 0.04
+    """Reachable, but the push ends past the workspace's far edge."""
+    far = cfg.workspace.x_max_m + 0.02
     plan = DivergencePush(kin, cfg).plan(
-        push_plan(projection, (0.45, 0.2), (0.5, 0.2), (far, 0.2)), projection
+        push_plan(projection, (0.50, 0.05), (0.55, 0.05), (far, 0.05)), projection
     )
     assert plan.outcome.status is ExecutionStatus.SAFETY_REFUSED
     assert "workspace" in plan.outcome.message and plan.steps == ()

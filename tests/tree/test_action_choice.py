@@ -122,11 +122,10 @@ def test_a_dropped_object_goes_to_free_space_clear_of_cables_and_hubs(trace_cfg,
         gap = np.hypot(max(x0 - xy[0], 0, xy[0] - x1), max(y0 - xy[1], 0, xy[1] - y1))
         assert gap >= need - 2.0
     assert np.hypot(xy[0] - 150.0, xy[1] - 480.0) >= need + 30.0 - 2.0
-    # The spot is inside the reachable workspace box, with the margin.
+    # The spot is inside the reachable workspace, with the margin.
     x_m, y_m = AffineProjection().pixel_to_table(xy)
     ws, m = trace_cfg.robot.workspace, trace_cfg.tree.drop_margin_m
-    assert ws.x_min_m + m - 1e-9 <= x_m <= ws.x_max_m - m + 1e-9
-    assert ws.y_min_m + m - 1e-9 <= y_m <= ws.y_max_m - m + 1e-9
+    assert ws.inside_depth_m(np.array([[x_m, y_m]]))[0] >= m - 1e-9
 
 
 def test_no_drop_point_when_the_free_space_is_too_small(trace_cfg, steep_scene):
@@ -207,9 +206,9 @@ def test_an_arm_whose_half_has_no_room_uses_the_other_half():
 
 
 def test_an_object_beyond_the_workspace_is_refused_with_where_it_lies(trace_cfg, steep_scene):
-    """The table runs on beyond the box both arms reach: an object there is refused with
-    its place, not planned and refused by the gate."""
-    far = AffineProjection(origin=(0.60, 0.24))  # image rows 0-100: beyond x = 0.55 m
+    """The table runs on beyond the workspace both arms reach: an object there is refused
+    with its place, not planned and refused by the gate."""
+    far = AffineProjection(origin=(0.70, 0.24))  # image rows 0-100: beyond x = 0.65 m
     result = perceive(steep_scene, trace_cfg.perception)
     beyond, inside = _object(0, (480.0, 40.0), 40.0), _object(1, (300.0, 480.0), 40.0)
     result = dataclasses.replace(result, objects=(beyond, inside))
@@ -217,5 +216,7 @@ def test_an_object_beyond_the_workspace_is_refused_with_where_it_lies(trace_cfg,
         result, [beyond, inside], far, trace_cfg.robot, trace_cfg.tree
     )
     assert [t.object_id for t in targets] == [1]
-    assert len(refusals) == 1 and "object 0 lies at (0.580, " in refusals[0].why_not
-    assert "outside the workspace box (x [0.15, 0.55], y [-0.45, 0.45] m)" in refusals[0].why_not
+    assert len(refusals) == 1 and "object 0 lies at (0.680, " in refusals[0].why_not
+    assert "outside the workspace (x [0.15, 0.65], y [-0.50, 0.50] m, less the corners beyond" in (
+        refusals[0].why_not
+    )
