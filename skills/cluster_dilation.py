@@ -34,6 +34,7 @@ from skills.sequence import (
     SkillOutcome,
     SkillPlan,
     execute_plan,
+    outside_workspace,
     plan_with_preferred_arm,
 )
 
@@ -65,6 +66,9 @@ class ClusterDilation:
         """The dilation's full sequence (by ``arm``, or the preferred arm that can), or why
         not."""
         point = to_table(projection, dilation.point_xy)
+        out_of_reach = outside_workspace(self.cfg, self.name, [("p*", point)])
+        if out_of_reach is not None:
+            return out_of_reach
 
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(0.0)

@@ -37,6 +37,7 @@ from skills.sequence import (
     SkillPlan,
     down_yaws,
     execute_plan,
+    outside_workspace,
     plan_with_preferred_arm,
 )
 
@@ -95,6 +96,15 @@ class DivergencePush:
             beyond = _waypoints(on_table[k:], self.ridge_waypoint_m)
         else:
             approach, beyond = [through], [end]
+        out_of_reach = outside_workspace(
+            self.cfg,
+            self.name,
+            [("the push's start", start), ("the divergence point", through)]
+            + [("the push's path", xy) for xy in approach + beyond]
+            + [("the push's end", end)],
+        )
+        if out_of_reach is not None:
+            return out_of_reach
 
         def build(b: SequenceBuilder, yaw_rad: float) -> None:
             b.gripper(0.0)

@@ -329,6 +329,26 @@ def plan_with_preferred_arm(
     return SkillPlan.failure(skill, failures[0][1].status, message)
 
 
+def outside_workspace(
+    cfg: RobotConfig, skill: str, points: Sequence[tuple[str, Sequence[float]]]
+) -> SkillPlan | None:
+    """A failed plan naming the first of the table points ``points`` ((what, (x, y) m)) that
+    lies outside the workspace's footprint, so that a target out of reach is refused in one
+    line before any IK is tried; ``None`` when every point lies inside. The gate still checks
+    every sample of every motion."""
+    ws = cfg.workspace
+    for what, xy in points:
+        x_m, y_m = float(xy[0]), float(xy[1])
+        if not ws.holds_xy(x_m, y_m):
+            return SkillPlan.failure(
+                skill,
+                ExecutionStatus.PRECONDITION_FAILURE,
+                f"{what} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside the workspace "
+                f"({ws.footprint_text()})",
+            )
+    return None
+
+
 def down_yaws(yaw_rad: float) -> tuple[float, float]:
     """A gripper-down yaw and its twin half a turn away (the gripper grips alike at both)."""
     return yaw_rad, yaw_rad + np.pi

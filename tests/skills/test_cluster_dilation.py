@@ -114,10 +114,18 @@ def test_unreachable_dilation_is_refused_and_nothing_is_sent(
     gated: GatedBackend,
     fake: FakeBackend,
 ) -> None:
+    """Out past the far edge, and beyond a cut corner of the footprint (inside the box of its
+    bounds): refused before any IK, saying where p* lies."""
     skill = ClusterDilation(kin, cfg)
-    plan = skill.plan(dilation_plan(projection, 1.2, 0.1), projection)
-    assert not plan.ok and plan.steps == ()
-    assert plan.outcome.status is ExecutionStatus.PLANNING_FAILURE
-    assert "above p*" in plan.outcome.message
-    assert skill.execute(gated, plan).status is ExecutionStatus.PLANNING_FAILURE
+    for x, y in ((1.2, 0.1), (0.60, -0.45)):
+        plan = skill.plan(dilation_plan(projection, x, y), projection)
+        assert not plan.ok and plan.steps == ()
+        assert plan.outcome.status is ExecutionStatus.PRECONDITION_FAILURE
+        assert f"p* lies at ({x:.3f}, {y:.3f}) m on the table, outside the workspace" in (
+            plan.outcome.message
+        )
+        assert plan.outcome.message.endswith("less the corners beyond the arms' reach)")
+        assert skill.execute(gated, plan).status is ExecutionStatus.PRECONDITION_FAILURE
     assert fake.motions == [] and fake.gripper_commands == []
+    # where the 0.40 x 0.90 m box of earlier versions ended, the footprint goes on
+    assert skill.plan(dilation_plan(projection, 0.60, 0.0), projection).ok

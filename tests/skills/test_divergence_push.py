@@ -110,22 +110,32 @@ def test_unreachable_push_is_refused_and_nothing_is_sent(
     skill = DivergencePush(kin, cfg)
     plan = skill.plan(push_plan(projection, (1.1, 0.0), (1.15, 0.0), (1.2, 0.0)), projection)
     assert not plan.ok and plan.steps == ()
-    assert plan.outcome.status is ExecutionStatus.PLANNING_FAILURE
-    assert "reach" in plan.outcome.message
+    assert plan.outcome.status is ExecutionStatus.PRECONDITION_FAILURE
+    assert "outside the workspace" in plan.outcome.message
     assert skill.execute(gated, plan) == plan.outcome
     assert fake.motions == [] and fake.gripper_commands == []
 
 
-def test_push_out_of_the_workspace_is_refused_by_the_gate(
+def test_a_push_out_of_the_workspace_is_refused_before_planning(
     kin: YumiKinematics, cfg: RobotConfig, projection: AffineProjection
 ) -> None:
-    """Reachable, but the push ends past the workspace's far edge."""
+    """A push that would end past the far edge, or start beyond a cut corner of the footprint
+    (inside the box of its bounds), is refused in one line naming the point; one out where
+    the 0.40 x 0.90 m box of earlier versions ended plans."""
+    skill = DivergencePush(kin, cfg)
     far = cfg.workspace.x_max_m + 0.02
-    plan = DivergencePush(kin, cfg).plan(
-        push_plan(projection, (0.50, 0.05), (0.55, 0.05), (far, 0.05)), projection
+    plan = skill.plan(push_plan(projection, (0.50, 0.05), (0.55, 0.05), (far, 0.05)), projection)
+    assert plan.outcome.status is ExecutionStatus.PRECONDITION_FAILURE and plan.steps == ()
+    assert plan.outcome.message.startswith("the push's path lies at (0.670, 0.050) m")
+    assert "outside the workspace (x [0.15, 0.65]" in plan.outcome.message
+    corner = skill.plan(push_plan(projection, (0.58, 0.42), (0.52, 0.38), (0.46, 0.34)), projection)
+    assert corner.outcome.status is ExecutionStatus.PRECONDITION_FAILURE
+    assert corner.outcome.message.startswith("the push's start lies at (0.580, 0.420) m")
+    beyond_box = skill.plan(
+        push_plan(projection, (0.54, 0.0), (0.58, 0.0), (0.62, 0.0)), projection
     )
-    assert plan.outcome.status is ExecutionStatus.SAFETY_REFUSED
-    assert "workspace" in plan.outcome.message and plan.steps == ()
+    assert beyond_box.ok, beyond_box.outcome.message
+    assert_chained_and_gated(beyond_box, kin, cfg)
 
 
 def test_push_without_length_is_a_precondition_failure(

@@ -129,8 +129,8 @@ def test_unreachable_points_are_refused_with_reasons_and_nothing_moves(
     assert fake.motions == []
     refusals = episode.steps[0].action.refusals
     planned = [r for r in refusals if not r.why_not.startswith("no plan in the image")]
-    assert planned and all("planning failure" in r.why_not for r in planned)
-    assert all("no IK" in r.why_not for r in planned)
+    assert planned and all("precondition failure" in r.why_not for r in planned)
+    assert all("m on the table, outside the workspace" in r.why_not for r in planned)
 
 
 def test_a_failed_motion_is_recorded_and_the_arm_goes_home(trace_cfg, fake, kin, shallow_scene):
