@@ -97,6 +97,9 @@ class Declutter(SkillExecution):
             if not plan.ok:
                 plan = plan_declutter(target, self.pick, self.handles.projection, height)
             if plan.ok:
+                # the step's record says every object it takes, and which arm took it
+                why = f"{self.choice.why}; then object {target.object_id} by the {plan.arm} arm"
+                self.choice = replace(self.choice, why=why)
                 return target.centre_xy, plan
             refusal = Refusal(
                 Primitive.DECLUTTER,

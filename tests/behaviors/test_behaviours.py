@@ -293,6 +293,12 @@ def test_declutter_takes_two_objects_far_apart_with_both_arms_at_once(
     else:
         assert action.arm in ARMS and fake.bimanual_motions == []
         assert {m.arm for m in fake.motions} == set(ARMS)
+        # the record names both objects, the second with the arm that took it
+        (first,) = [o.id for o in occluding if tuple(o.centre_xy) == action.target_xy]
+        (second,) = [o.id for o in occluding if o.id != first]
+        other = "right" if action.arm == "left" else "left"
+        assert action.why.startswith(f"object {first} hides part of trace(s)")
+        assert action.why.endswith(f"; then object {second} by the {other} arm")
 
 
 def test_classify_chooses_a_planned_push_or_fails(
