@@ -25,6 +25,7 @@ from app.errors import InputImageError, TraceError
 from app.learning import train_junction
 from app.learning.train_segmenter import add_training_arguments, train_from_args
 from app.real_cell_cli import add_real_cell_commands
+from app.robot.robot_config import WorkspaceConfig
 from app.scenes.backdrops import BACKDROPS
 from app.scenes.tint import parse_colours, render_look
 
@@ -294,6 +295,49 @@ def cmd_bench_robot(args: argparse.Namespace) -> int:
     ]
     _write_table(shown, f"({args.n} random targets in the workspace, seed {args.seed})")
     return 0
+
+
+def cmd_reach(args: argparse.Namespace) -> int:
+    """Measure how far out the arms reach and suggest the workspace footprint from it."""
+    from app.robot.kinematics import YumiKinematics
+    from app.robot.reach import far_reach, suggested_footprint
+    from app.robot.robot_config import load_robot_config
+
+    for name in ("y_step", "step", "margin"):
+        if getattr(args, name) <= 0.0:
+            raise TraceError(f"--{name.replace('_', '-')} must be positive")
+    cfg = load_robot_config(args.config)
+    kin = YumiKinematics(cfg)
+    ws = cfg.workspace
+    abs_ys = np.arange(0.0, max(abs(ws.y_min_m), ws.y_max_m) + 1e-9, args.y_step)
+    edges = far_reach(kin, cfg, abs_ys, step_m=args.step)
+    lines = [
+        "| distance from the midline, m | far edge reached, m | the footprint's far edge, m |",
+        "|---|---|---|",
+    ]
+    for e in edges:
+        reached = "-" if e.far_x_m is None else f"{e.far_x_m:.2f}"
+        lines.append(f"| {e.abs_y_m:.2f} | {reached} | {_footprint_far_x(ws, e.abs_y_m)} |")
+    sys.stdout.write("\n".join(lines) + "\n")
+    sys.stdout.write(
+        f"(the last x, every {args.step} m out from x = {ws.x_min_m:.2f}, where one arm or the "
+        "other reaches both sides with the gripper down at six yaws, at the contact floor, "
+        "half way up and the top)\n"
+    )
+    suggested = suggested_footprint(edges, ws.x_min_m, args.margin)
+    sys.stdout.write(
+        f"\nA footprint for robot.yaml, its far edge {args.margin} m inside that reach (at "
+        f"least {suggested.least_margin_m:.3f} m where the reach dents in):\n\n"
+        "  footprint_xy_m:\n" + "".join(f"    - [{x}, {y}]\n" for x, y in suggested.corners)
+    )
+    return 0
+
+
+def _footprint_far_x(ws: WorkspaceConfig, abs_y: float) -> str:
+    """The footprint's far edge at ``abs_y`` from the midline, on the nearer side, to 1 mm."""
+    xs = np.arange(ws.x_min_m, ws.x_max_m + 5e-4, 1e-3)
+    inside = [x for x in xs if ws.holds_xy(float(x), abs_y) and ws.holds_xy(float(x), -abs_y)]
+    return "-" if not inside else f"{max(inside):.3f}"
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
@@ -580,6 +624,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=seed_arg, default=0)
     p.add_argument("--config", help="a robot YAML instead of robot_config/robot.yaml")
     p.set_defaults(func=cmd_bench_robot)
+
+    p = sub.add_parser(
+        "reach",
+        help="how far out the arms reach over the table (the IK), and a workspace footprint",
+    )
+    p.add_argument("--config", help="a robot YAML instead of robot_config/robot.yaml")
+    p.add_argument("--y-step", type=float, default=0.05, help="|y| spacing, m (default 0.05)")
+    p.add_argument("--step", type=float, default=0.01, help="x spacing of the scan, m (0.01)")
+    p.add_argument(
+        "--margin", type=float, default=0.02, help="the footprint inside the reach, m (0.02)"
+    )
+    p.set_defaults(func=cmd_reach)
 
     p = sub.add_parser(
         "bench-sim", help="the simulated cell's speed: a push's real-time factor, a capture"

@@ -21,7 +21,8 @@ table:
 # table, its corners (x, y) in order round it, between z_min_m and z_max_m. It is the part
 # of the 0.55 x 1.0 m cable area (x 0.15-0.70, y -0.50-0.50) that one arm or the other
 # reaches with the gripper pointing down at every yaw, from the push height up to z_max_m
-# (checked by tests/robot/test_kinematics.py), about 2 cm inside the measured reach: the
+# (checked by tests/robot/test_kinematics.py), about 2 cm inside the reach that
+# `python run.py reach` measures (it suggests a footprint for another cell): the
 # far edge lies 0.67-0.68 m out in the middle (|y| <= 0.2) and falls off to 0.51 m at the
 # side edges; the far corners beyond it are out of both arms' reach. 4,600 cm^2.
 workspace:

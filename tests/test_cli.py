@@ -20,8 +20,10 @@ from typing import Any
 import cv2
 import numpy as np
 import pytest
+import yaml
 
 from app.cli import main
+from app.robot.robot_config import check_footprint
 from app.scenes.synthetic import render_scene, tier_spec
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -666,6 +668,29 @@ def test_bench_robot_refuses_a_bad_count_in_one_line(capsys: pytest.CaptureFixtu
     assert main(["bench-robot", "--n", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--n" in err
+
+
+def test_reach_prints_the_far_edge_and_a_footprint_for_robot_yaml(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["reach", "--y-step", "0.25", "--step", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "| distance from the midline, m | far edge reached, m |" in out
+    rows = [line for line in out.splitlines() if line.startswith("| 0.")]
+    assert [row.split(" | ")[0] for row in rows] == ["| 0.00", "| 0.25", "| 0.50"]
+    # the reach runs on past the shipped footprint's far edge on every row
+    for row in rows:
+        reached, footprint = (float(v) for v in row.strip("| ").split(" | ")[1:])
+        assert reached >= footprint
+    corners = yaml.safe_load(out[out.index("  footprint_xy_m:") :])["footprint_xy_m"]
+    assert corners[0] == [0.15, -0.5] and corners[-1] == [0.15, 0.5]
+    check_footprint(tuple(tuple(c) for c in corners), "the printed footprint")
+
+
+def test_reach_refuses_a_bad_step_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reach", "--step", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--step must be positive" in err
 
 
 def test_scene_in_the_simulated_cell_writes_image_truth_and_check_picture(

@@ -294,7 +294,7 @@ def urdf_joint_limits(urdf: Path) -> dict[str, tuple[float, float, float]]:
     return limits
 
 
-def _check_footprint(corners: tuple[tuple[float, float], ...], key: str) -> None:
+def check_footprint(corners: tuple[tuple[float, float], ...], key: str) -> None:
     """A footprint is at least three distinct corners going once round a convex polygon."""
     pts = np.asarray(corners, dtype=float)
     if len(pts) < 3:
@@ -316,7 +316,7 @@ def _check_footprint(corners: tuple[tuple[float, float], ...], key: str) -> None
 def _check_consistency(cfg: RobotConfig, where: str) -> None:
     """Cross-key checks: ordered ranges, floors inside the box, limits within the URDF's."""
     ws = cfg.workspace
-    _check_footprint(ws.footprint_xy_m, f"{where}: workspace.footprint_xy_m")
+    check_footprint(ws.footprint_xy_m, f"{where}: workspace.footprint_xy_m")
     if ws.z_min_m >= ws.z_max_m:
         raise RobotConfigError(
             f"{where}: workspace.z_min_m ({ws.z_min_m}) must be below z_max_m ({ws.z_max_m})"
