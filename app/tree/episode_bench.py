@@ -47,6 +47,10 @@ from app.tree.episode_state import EndReason, Primitive
 
 log = logging.getLogger(__name__)
 
+#: How much of each refusal's reason a trial's record keeps (a gate's reasons for every arm
+#: and yaw can run to thousands of characters; the first clause says which kind it is).
+_REASON_CHARS = 200
+
 STRESS_TIERS = {"stress6": 6, "stress8": 8}
 
 
@@ -164,6 +168,14 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         ],
         primitive_by_step=[
             s.action.primitive.value if s.action and s.action.primitive else None
+            for s in result.steps
+        ],
+        # what the step refused to run, and why (the first _REASON_CHARS characters): no plan
+        # in the image, out of the workspace, no IK, the gate, tried there before
+        refusals_by_step=[
+            [[r.primitive.value, r.why_not[:_REASON_CHARS]] for r in s.action.refusals]
+            if s.action
+            else []
             for s in result.steps
         ],
         # wall seconds of each step: the primitive before it (none for the first), its image

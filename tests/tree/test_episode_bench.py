@@ -98,7 +98,7 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     from app.perception.types import Connector, StopReason
     from app.tree.episode import EpisodeResult, StepRecord
     from app.tree.episode_bench import run_trial
-    from app.tree.episode_state import EndReason, EpisodeEnd, Primitive
+    from app.tree.episode_state import EndReason, EpisodeEnd, Primitive, Refusal
 
     # Two straight true cables: connectors 0 -> 1 (y = 100) and 2 -> 3 (y = 300).
     ends = {0: [100.0, 100.0], 1: [900.0, 100.0], 2: [100.0, 300.0], 3: [900.0, 300.0]}
@@ -140,7 +140,12 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
             ],
             objects=[SimpleNamespace(hides_any_cable=index == 0)],
         )
-        action = SimpleNamespace(primitive=primitive, arm="left") if primitive else None
+        refusals = (Refusal(Primitive.PUSH, (5.0, 5.0), "no plan in the image: " + "x" * 300),)
+        action = (
+            SimpleNamespace(primitive=primitive, arm="left", refusals=())
+            if primitive
+            else SimpleNamespace(primitive=None, arm=None, refusals=refusals)
+        )
         score = SimpleNamespace(percent_correct=percent, cables_fully_correct=0, cables=[1, 2])
         return StepRecord(index, None, result, score, action, "", wall)
 
@@ -173,6 +178,9 @@ def test_a_trial_records_its_episode_step_by_step(monkeypatch):
     assert row["wall_s_by_step"] == [0.4, 2.25, 1.5]
     assert row["trace_ends_by_step"][0] == [[0, 1], [1, 0], [2, None], [3, 0]]
     assert row["hiding_objects_by_step"] == [1, 0, 0]
+    assert row["refusals_by_step"][:2] == [[], []]
+    ((what, why),) = row["refusals_by_step"][2]
+    assert what == "push" and why.startswith("no plan in the image: x") and len(why) == 200
     assert row["initial"] == 60.0 and row["final"] == 70.0 and row["ended"] == "no_action"
     assert row["ended_resolved_wrong"] is False
     json.dumps(row)
