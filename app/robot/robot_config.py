@@ -5,8 +5,8 @@ the table and the allowed TCP region are, the floors, the trajectory limits, the
 posture and the IK settings. Every key is required and carries its unit in its name; unknown,
 missing, mistyped and out-of-range keys are refused with a one-line :class:`RobotConfigError`
 that names the file and the key. Values that must agree with each other or with the URDF
-(a box with ``min < max``, trajectory velocities at most the URDF's, a nominal posture inside
-the joint limits) are checked too.
+(a convex footprint, ``z_min < z_max``, trajectory velocities at most the URDF's, a nominal
+posture inside the joint limits) are checked too.
 
 Joints are numbered as the controller numbers them (``joint_1`` .. ``joint_7``, RAPID/EGM
 order), the same for both arms; :mod:`app.robot.kinematics` maps them onto the chain.
@@ -99,8 +99,8 @@ class WorkspaceConfig:
         )
 
     def footprint_text(self) -> str:
-        """The footprint for messages: ``x [a, b], y [c, d] m``, and ``without its far
-        corners`` where it is not the whole rectangle of its bounds."""
+        """The footprint for messages: ``x [a, b], y [c, d] m``, and ``less the corners beyond
+        the arms' reach`` where it is not the whole rectangle of its bounds."""
         box = (self.x_max_m - self.x_min_m) * (self.y_max_m - self.y_min_m)
         area = abs(_signed_area(np.asarray(self.footprint_xy_m, dtype=float)))
         cut = "" if area >= box * (1 - 1e-9) else ", less the corners beyond the arms' reach"
@@ -314,7 +314,8 @@ def check_footprint(corners: tuple[tuple[float, float], ...], key: str) -> None:
 
 
 def _check_consistency(cfg: RobotConfig, where: str) -> None:
-    """Cross-key checks: ordered ranges, floors inside the box, limits within the URDF's."""
+    """Cross-key checks: a convex footprint, ordered ranges, floors inside the workspace,
+    limits within the URDF's."""
     ws = cfg.workspace
     check_footprint(ws.footprint_xy_m, f"{where}: workspace.footprint_xy_m")
     if ws.z_min_m >= ws.z_max_m:
