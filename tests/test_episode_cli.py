@@ -7,12 +7,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pydot
 import pytest
 import yaml
 
 from app.cli import _with_default_command, build_parser, main
 from app.episode_cli import choose_sim_scene, cmd_episode
+from app.output.reach_outline import REACH_COLOUR
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -84,6 +87,9 @@ def test_an_episode_runs_in_the_simulated_cell_and_writes_its_run_folder(tmp_pat
         "report.html",
     ):
         assert (out / name).is_file(), name
+    # the overlay shows the edge of the arms' reach (the far edge and its cut corners)
+    overlay = cv2.cvtColor(cv2.imread(str(out / "step_00" / "overlay.png")), cv2.COLOR_BGR2RGB)
+    assert np.all(overlay == REACH_COLOUR, axis=2).sum() > 1000
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["ended"] in ("resolved", "explained", "t_max", "no_action")
     assert 0.0 <= metrics["initial_percent"] <= 100.0

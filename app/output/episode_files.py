@@ -3,7 +3,9 @@ and the report.
 
 Layout of ``run_dir``::
 
-    step_00/image.png  overlay.png  traces.json     one folder per step
+    step_00/image.png  overlay.png  traces.json     one folder per step (the overlay with
+                                                    the edge of the arms' reach, when the
+                                                    writer is given the projection)
     ...
     episode.json        the episode step by step (what app/output/episode_report.py reads)
     metrics.json        the final figures (initial and final percent, primitives and how many
@@ -20,16 +22,20 @@ from pathlib import Path
 from typing import Any
 
 import cv2
+import numpy as np
 import py_trees
 
 from app.output.episode_report import write_report
 from app.output.overlay import draw_overlay
+from app.output.reach_outline import draw_reach_outline, reach_mask
 from app.output.traces_json import write_traces
 from app.output.tree_render import write_tree_files
 from app.perception.cable_distance import NoPlan
 from app.perception.dilation_plan import DilationPlan
+from app.robot.robot_config import WorkspaceConfig
 from app.tree.episode import EpisodeResult, StepRecord
 from app.tree.episode_state import StepAction
+from skills.projection import TableProjection
 
 log = logging.getLogger(__name__)
 
@@ -80,12 +86,31 @@ def _action_document(action: StepAction | None) -> dict[str, Any] | None:
 
 
 class EpisodeWriter:
-    """Writes the run folder as the episode goes (``write_step``) and at its end (``finish``)."""
+    """Writes the run folder as the episode goes (``write_step``) and at its end (``finish``).
+    Given the camera's ``projection`` and the robot's ``workspace``, each overlay also shows
+    the edge of the part of the picture the arms reach (:mod:`app.output.reach_outline`)."""
 
-    def __init__(self, run_dir: Path) -> None:
+    def __init__(
+        self,
+        run_dir: Path,
+        *,
+        projection: TableProjection | None = None,
+        workspace: WorkspaceConfig | None = None,
+    ) -> None:
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.steps: list[dict[str, Any]] = []
+        self._projection = projection
+        self._workspace = workspace
+        self._reach: np.ndarray | None = None
+
+    def _reach_for(self, height: int, width: int) -> np.ndarray | None:
+        """The reach mask for images of this size (the camera does not move: made once)."""
+        if self._projection is None or self._workspace is None:
+            return None
+        if self._reach is None or self._reach.shape != (height, width):
+            self._reach = reach_mask(self._projection, self._workspace, width, height)
+        return self._reach
 
     def write_step(self, record: StepRecord) -> None:
         folder = f"step_{record.index:02d}"
@@ -93,6 +118,9 @@ class EpisodeWriter:
         out.mkdir(parents=True, exist_ok=True)
         cv2.imwrite(str(out / "image.png"), cv2.cvtColor(record.image, cv2.COLOR_RGB2BGR))
         overlay = draw_overlay(record.image, record.result)
+        reach = self._reach_for(*record.image.shape[:2])
+        if reach is not None:
+            overlay = draw_reach_outline(overlay, reach)
         cv2.imwrite(str(out / "overlay.png"), cv2.cvtColor(overlay, cv2.COLOR_RGB2BGR))
         write_traces(record.result, "image.png", out / "traces.json")
         result = record.result

@@ -37,7 +37,11 @@ def run_recorded_episode(
     without a run folder). Each step's redraws are traced by ``draws``, one pool kept for the
     episode (:mod:`app.perception.draw_pool`; the caller's, or else
     one of its own for the step perception's redraws, closed at the end)."""
-    writer = EpisodeWriter(run_dir) if run_dir is not None else None
+    writer = (
+        EpisodeWriter(run_dir, projection=projection, workspace=config.robot.workspace)
+        if run_dir is not None
+        else None
+    )
 
     def step_done(record: StepRecord) -> None:
         if writer is not None:
