@@ -384,6 +384,12 @@ class PlanConfig:
         "reach (25 mm, about 6 widths of a 4 mm cable), so that turning they neither hit a "
         "hub nor shove cables onto its plugs (pushes keep d_safe from them)",
     )
+    dilation_where_no_push: bool = field(
+        metadata={
+            "doc": "a tangential point where no push can be planned gets a Cluster Dilation "
+            "plan there when one fits (false: no plan, the paper's rule)"
+        }
+    )
 
 
 @dataclass(frozen=True)

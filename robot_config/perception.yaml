@@ -283,6 +283,10 @@ plans:
   # (25 mm, about 6 widths of a 4 mm cable), so that turning they neither hit a hub nor
   # shove cables onto its plugs (pushes keep d_safe from them) [0..50]
   hub_clearance_widths: 7.0
+  # a tangential point where no push can be planned (every push would run over another
+  # cable) gets a Cluster Dilation plan there when one fits; false: no plan there, the
+  # paper's rule (docs/MEASUREMENTS.md, "A dilation where no push fits")
+  dilation_where_no_push: false
 
 objects:
   # objects are looked for on a copy shrunk by a whole factor, to cables about this wide

@@ -189,7 +189,12 @@ def _candidates(
     candidates: list[_Candidate] = []
     refusals: list[Refusal] = []
     for point, plan in zip(result.divergence_points, result.plans, strict=True):
-        primitive = Primitive.DILATION if point.kind is DivergenceKind.CLUSTER else Primitive.PUSH
+        # the plan says which primitive (a tangential point where no push fits may have a
+        # dilation, plans.dilation_where_no_push); without one, the point's kind does
+        dilates = isinstance(plan, DilationPlan) or (
+            isinstance(plan, NoPlan) and point.kind is DivergenceKind.CLUSTER
+        )
+        primitive = Primitive.DILATION if dilates else Primitive.PUSH
         xy = _xy(point.xy)
         if isinstance(plan, NoPlan):
             refusals.append(Refusal(primitive, xy, f"no plan in the image: {plan.reason}"))
@@ -236,6 +241,11 @@ def choose_divergence_action(
             f"{c.point.kind.value} point of traces {a} and {b} (density {c.point.density}): "
             f"unblocks {c.unblocks} unresolved trace(s)"
             + (f", tried {c.tried} time(s) here before" if c.tried else "")
+            + (
+                "; no push fits there, a dilation instead"
+                if c.point.kind is DivergenceKind.TANGENTIAL and c.primitive is Primitive.DILATION
+                else ""
+            )
         )
         return ActionChoice(c.primitive, xy, why, skill_plan, tuple(refusals)), tuple(refusals)
     return None, tuple(refusals)

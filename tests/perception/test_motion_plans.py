@@ -8,6 +8,8 @@ hubs on their polygons and plug segments."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 import pytest
@@ -100,3 +102,44 @@ def test_every_plan_of_a_generated_scene_keeps_its_clearance(cfg, tier, seed, lo
     # Most points of a real scene get a plan (a refusal is honest, but should be the exception).
     if len(result.plans) >= 3:
         assert made >= len(result.plans) // 2
+
+
+def _key(plan) -> tuple:
+    """What tells two plans apart: their kind and their points (or reason)."""
+    if isinstance(plan, PushPlan):
+        return ("push", plan.start_xy, plan.through_xy, plan.end_xy)
+    if isinstance(plan, DilationPlan):
+        return ("dilation", plan.point_xy)
+    return ("none", plan.reason)
+
+
+def test_a_tangential_point_where_no_push_fits_gets_a_dilation_when_asked(cfg):
+    """With ``plans.dilation_where_no_push`` the same points get the same pushes; where no
+    push fits, a dilation in open space near the point, or no plan saying why neither fits."""
+    fallback = dataclasses.replace(
+        cfg, plans=dataclasses.replace(cfg.plans, dilation_where_no_push=True)
+    )
+    assert not cfg.plans.dilation_where_no_push  # the paper's rule by default
+    given = neither = 0
+    # scenes with tangential points where no push fits (found by a scan of seeds 20-39): on
+    # the first two a dilation fits, on the third none does
+    for tier, seed, look in ((2, 24, {}), (4, 32, {}), (3, 24, {})):
+        image = render_scene(tier_spec(tier, width=1280, height=720, **look), seed=seed).image
+        plain, asked = perceive(image, cfg), perceive(image, fallback)
+        assert [d.xy for d in plain.divergence_points] == [d.xy for d in asked.divergence_points]
+        w_px = asked.cable_width_px
+        tau_o = max(cfg.plans.dilation_open_widths, cfg.plans.gripper_clearance_widths) * w_px
+        for point, before, after in zip(
+            asked.divergence_points, plain.plans, asked.plans, strict=True
+        ):
+            if not (point.kind is DivergenceKind.TANGENTIAL and isinstance(before, NoPlan)):
+                assert _key(after) == _key(before)
+            elif isinstance(after, DilationPlan):
+                given += 1
+                assert _clearance(asked.segmentation, after.point_xy)[0] >= tau_o - 0.5
+                reach = cfg.plans.dilation_search_radius_widths * w_px
+                assert np.linalg.norm(np.subtract(after.point_xy, point.xy)) <= reach + 1.0
+            else:
+                neither += 1
+                assert isinstance(after, NoPlan) and "; nor a dilation: " in after.reason
+    assert given >= 1 and neither >= 1

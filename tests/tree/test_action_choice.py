@@ -9,11 +9,20 @@ import numpy as np
 import pytest
 
 from app.perception.cable_distance import NoPlan
+from app.perception.dilation_plan import DilationPlan
 from app.perception.divergence import DivergenceKind, DivergencePoint
 from app.perception.objects import SceneObject
 from app.perception.pipeline import perceive
-from app.tree.action_choice import declutter_targets, drop_point, is_consistent, plan_declutter
+from app.tree.action_choice import (
+    choose_divergence_action,
+    declutter_targets,
+    drop_point,
+    is_consistent,
+    plan_declutter,
+)
 from app.tree.episode_state import AttemptMemory, DeclutterTarget, Primitive
+from skills.cluster_dilation import ClusterDilation
+from skills.divergence_push import DivergencePush
 from skills.pick_and_place import PickAndPlace
 from tests.skills.conftest import AffineProjection
 
@@ -220,3 +229,27 @@ def test_an_object_beyond_the_workspace_is_refused_with_where_it_lies(trace_cfg,
     assert "outside the workspace (x [0.15, 0.65], y [-0.50, 0.50] m, less the corners beyond" in (
         refusals[0].why_not
     )
+
+
+def test_a_tangential_point_with_a_dilation_plan_is_dilated_and_says_why(
+    trace_cfg, steep_scene, kin
+):
+    """Where no push fits a tangential point (``plans.dilation_where_no_push``), its plan is a
+    dilation: the choice runs a Cluster Dilation there and its reason says so."""
+    result = perceive(steep_scene, trace_cfg.perception)
+    point = DivergencePoint((300.0, 200.0), DivergenceKind.TANGENTIAL, 2, (0, 1))
+    plan = DilationPlan((300.0, 200.0), (305.0, 206.0), 20.0, 400.0, 10.0, 7.8)
+    result = dataclasses.replace(result, divergence_points=(point,), plans=(plan,))
+    robot = trace_cfg.robot
+    choice, refusals = choose_divergence_action(
+        result,
+        AttemptMemory(),
+        trace_cfg.tree,
+        DivergencePush(kin, robot),
+        ClusterDilation(kin, robot),
+        AffineProjection(),
+    )
+    assert refusals == () and choice is not None
+    assert choice.primitive is Primitive.DILATION and choice.plan.skill == "cluster dilation"
+    assert choice.why.startswith("tangential point of traces 0 and 1")
+    assert choice.why.endswith("; no push fits there, a dilation instead")
