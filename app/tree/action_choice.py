@@ -92,7 +92,9 @@ class _Candidate:
         return (
             -self.unblocks,
             self.tried,
-            0 if self.primitive is Primitive.DILATION else 1,
+            # clusters before tangential crossings (by the point's kind: a tangential point
+            # dilated because no push fits it keeps its place among the pushes)
+            0 if self.point.kind is DivergenceKind.CLUSTER else 1,
             -self.clearance_px,
             self.point.xy[1],
             self.point.xy[0],
