@@ -140,6 +140,23 @@ def suggested_footprint(
     left = [(x, y) for y, x in half if y > 0.0]
     middle = [(x, 0.0) for y, x in half if y == 0.0]
     corners = [(near_x_m, -widest), *right, *middle, *left, (near_x_m, widest)]
-    rounded = tuple((round(float(x), 3), round(float(y), 3)) for x, y in corners)
+    rounded = _without_straight_corners(
+        [(round(float(x), 3), round(float(y), 3)) for x, y in corners]
+    )
     check_footprint(rounded, "the suggested footprint")
     return SuggestedFootprint(rounded, least)
+
+
+def _without_straight_corners(
+    corners: list[tuple[float, float]],
+) -> tuple[tuple[float, float], ...]:
+    """``corners`` less those on the straight line between their neighbours."""
+    kept = list(corners)
+    k = 0
+    while len(kept) > 3 and k < len(kept):
+        (x0, y0), (x1, y1), (x2, y2) = kept[k - 1], kept[k], kept[(k + 1) % len(kept)]
+        if abs((x1 - x0) * (y2 - y1) - (y1 - y0) * (x2 - x1)) < 1e-9:
+            del kept[k]
+        else:
+            k += 1
+    return tuple(kept)

@@ -34,6 +34,8 @@ def test_the_suggested_footprint_is_convex_symmetric_and_inside_the_reach() -> N
         assert _far_x(corners, y) == pytest.approx(x - 0.02)
         assert _far_x(corners, -y) == pytest.approx(x - 0.02)
     assert suggested.least_margin_m == pytest.approx(0.02)
+    # the far edge is straight from -0.1 to 0.1 m: no corner on the midline
+    assert (0.64, 0.0) not in corners and (0.64, 0.1) in corners and (0.64, -0.1) in corners
 
 
 def test_where_the_reach_dents_in_the_footprint_runs_across_and_says_how_near() -> None:
