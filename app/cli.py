@@ -334,10 +334,9 @@ def cmd_reach(args: argparse.Namespace) -> int:
 
 
 def _footprint_far_x(ws: WorkspaceConfig, abs_y: float) -> str:
-    """The footprint's far edge at ``abs_y`` from the midline, on the nearer side, to 1 mm."""
-    xs = np.arange(ws.x_min_m, ws.x_max_m + 5e-4, 1e-3)
-    inside = [x for x in xs if ws.holds_xy(float(x), abs_y) and ws.holds_xy(float(x), -abs_y)]
-    return "-" if not inside else f"{max(inside):.3f}"
+    """The footprint's far edge at ``abs_y`` from the midline, on the nearer side."""
+    far = [ws.far_edge_x_m(y) for y in (abs_y, -abs_y)]
+    return "-" if None in far else f"{min(x for x in far if x is not None):.3f}"
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:

@@ -336,16 +336,10 @@ def outside_workspace(
     lies outside the workspace's footprint, so that a target out of reach is refused in one
     line before any IK is tried; ``None`` when every point lies inside. The gate still checks
     every sample of every motion."""
-    ws = cfg.workspace
     for what, xy in points:
-        x_m, y_m = float(xy[0]), float(xy[1])
-        if not ws.holds_xy(x_m, y_m):
-            return SkillPlan.failure(
-                skill,
-                ExecutionStatus.PRECONDITION_FAILURE,
-                f"{what} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside the workspace "
-                f"({ws.footprint_text()})",
-            )
+        why = cfg.workspace.outside_text(what, float(xy[0]), float(xy[1]))
+        if why is not None:
+            return SkillPlan.failure(skill, ExecutionStatus.PRECONDITION_FAILURE, why)
     return None
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -71,23 +72,51 @@ class WorkspaceConfig:
     def y_max_m(self) -> float:
         return max(p[1] for p in self.footprint_xy_m)
 
+    @cached_property
+    def _inward_normals(self) -> np.ndarray:
+        """Each edge's unit normal (E, 2), pointing into the footprint (to the left of the
+        edge when the corners go anticlockwise)."""
+        corners = np.asarray(self.footprint_xy_m, dtype=float)
+        edges = np.roll(corners, -1, axis=0) - corners
+        sign = 1.0 if _signed_area(corners) > 0 else -1.0
+        normals = sign * np.column_stack([-edges[:, 1], edges[:, 0]])
+        return normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
     def inside_depth_m(self, xy: np.ndarray) -> np.ndarray:
         """How far each table point of ``xy`` (N, 2) lies inside the footprint, metres: the
         distance to the nearest edge's line, negative outside."""
         corners = np.asarray(self.footprint_xy_m, dtype=float)
-        edges = np.roll(corners, -1, axis=0) - corners
-        # inward normals: to the left of each edge when the corners go anticlockwise
-        sign = 1.0 if _signed_area(corners) > 0 else -1.0
-        normals = sign * np.column_stack([-edges[:, 1], edges[:, 0]])
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         pts = np.atleast_2d(np.asarray(xy, dtype=float))
-        depth = np.einsum("nek,ek->ne", pts[:, None, :] - corners[None], normals)
+        depth = np.einsum("nek,ek->ne", pts[:, None, :] - corners[None], self._inward_normals)
         return depth.min(axis=1)
+
+    def far_edge_x_m(self, y_m: float) -> float | None:
+        """The largest x of the footprint on the line at ``y_m`` (None where the line misses
+        it): where that line crosses the footprint's edges."""
+        corners = np.asarray(self.footprint_xy_m, dtype=float)
+        crossings = []
+        for (x0, y0), (x1, y1) in zip(corners, np.roll(corners, -1, axis=0), strict=True):
+            if min(y0, y1) <= y_m <= max(y0, y1):
+                if y0 == y1:
+                    crossings += [x0, x1]
+                else:
+                    crossings.append(x0 + (x1 - x0) * (y_m - y0) / (y1 - y0))
+        return float(max(crossings)) if crossings else None
 
     def holds_xy(self, x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
         """Whether the table point (x, y) lies inside the footprint, at least ``margin_m``
         from its edges."""
         return bool(self.inside_depth_m(np.array([[x_m, y_m]]))[0] >= margin_m - 1e-12)
+
+    def outside_text(self, what: str, x_m: float, y_m: float) -> str | None:
+        """Why the table point (x, y) cannot be acted on, naming it as ``what``, or None
+        when it lies inside the footprint."""
+        if self.holds_xy(x_m, y_m):
+            return None
+        return (
+            f"{what} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside the workspace "
+            f"({self.footprint_text()})"
+        )
 
     def holds(self, points: np.ndarray) -> np.ndarray:
         """Which of the points (N, 3) lie inside the region (footprint and heights)."""

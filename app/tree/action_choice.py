@@ -316,25 +316,27 @@ def _drop_spots(
     ws = robot_cfg.workspace
     best: dict[str | None, tuple[float, tuple[float, float]] | None] = dict.fromkeys((None, *ARMS))
     m = cfg.drop_margin_m
-    for x_m in np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m):
-        for y_m in np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m):
-            if not ws.holds_xy(float(x_m), float(y_m), m):
-                continue
-            u, v = projection.table_to_pixel(float(x_m), float(y_m))
-            if not (radius <= u <= result.width - 1 - radius):
-                continue
-            if not (radius <= v <= result.height - 1 - radius):
-                continue
-            wy = min(free.shape[0] - 1, max(0, round(v * scale)))
-            wx = min(free.shape[1] - 1, max(0, round(u * scale)))
-            room = float(free[wy, wx])
-            if room < need:
-                continue
-            halves = [k for k, keep in (("left", y_m >= 0.0), ("right", y_m <= 0.0)) if keep]
-            for key in (None, *halves):
-                kept = best[key]
-                if kept is None or room > kept[0]:
-                    best[key] = (room, (u, v))
+    xs = np.arange(ws.x_min_m + m, ws.x_max_m - m + 1e-9, cfg.drop_grid_m)
+    ys = np.arange(ws.y_min_m + m, ws.y_max_m - m + 1e-9, cfg.drop_grid_m)
+    grid = np.array([(x, y) for x in xs for y in ys]).reshape(-1, 2)
+    # the grid points at least the margin inside the footprint, all in one pass
+    inside = grid[ws.inside_depth_m(grid) >= m - 1e-12] if len(grid) else grid
+    for x_m, y_m in inside:
+        u, v = projection.table_to_pixel(float(x_m), float(y_m))
+        if not (radius <= u <= result.width - 1 - radius):
+            continue
+        if not (radius <= v <= result.height - 1 - radius):
+            continue
+        wy = min(free.shape[0] - 1, max(0, round(v * scale)))
+        wx = min(free.shape[1] - 1, max(0, round(u * scale)))
+        room = float(free[wy, wx])
+        if room < need:
+            continue
+        halves = [k for k, keep in (("left", y_m >= 0.0), ("right", y_m <= 0.0)) if keep]
+        for key in (None, *halves):
+            kept = best[key]
+            if kept is None or room > kept[0]:
+                best[key] = (room, (u, v))
     return {key: None if kept is None else kept[1] for key, kept in best.items()}
 
 
@@ -380,15 +382,9 @@ def declutter_targets(
             )
             continue
         x_m, y_m = projection.pixel_to_table(xy)
-        if not robot_cfg.workspace.holds_xy(x_m, y_m):
-            refusals.append(
-                Refusal(
-                    Primitive.DECLUTTER,
-                    xy,
-                    f"object {obj.id} lies at ({x_m:.3f}, {y_m:.3f}) m on the table, outside "
-                    f"the workspace ({robot_cfg.workspace.footprint_text()})",
-                )
-            )
+        beyond = robot_cfg.workspace.outside_text(f"object {obj.id}", x_m, y_m)
+        if beyond is not None:
+            refusals.append(Refusal(Primitive.DECLUTTER, xy, beyond))
             continue
         drops = _drop_spots(result, obj, result.objects, taken, projection, robot_cfg, cfg)
         if drops["left"] is None and drops["right"] is None:

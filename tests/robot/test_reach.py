@@ -63,11 +63,7 @@ def test_the_shipped_footprint_lies_inside_the_measured_reach(
     ws = cfg.workspace
     edges = far_reach(kin, cfg, [0.0, 0.45], step_m=0.02, x_start_m=0.51, x_limit_m=0.80)
     for edge in edges:
-        footprint_far = max(
-            x
-            for x in np.arange(ws.x_min_m, ws.x_max_m + 1e-9, 0.001)
-            if ws.holds_xy(x, edge.abs_y_m) and ws.holds_xy(x, -edge.abs_y_m)
-        )
+        footprint_far = min(ws.far_edge_x_m(edge.abs_y_m), ws.far_edge_x_m(-edge.abs_y_m))
         assert edge.far_x_m is not None and edge.far_x_m >= footprint_far + 0.01
         assert edge.first_out_m < 0.80
     with pytest.raises(ValueError, match="step"):

@@ -78,6 +78,10 @@ def test_shipped_config_loads_with_every_section(shipped: dict[str, Any]) -> Non
     assert not ws.holds_xy(0.60, 0.45) and not ws.holds_xy(0.60, -0.45)
     assert ws.holds_xy(0.60, 0.0) and ws.holds_xy(0.15, 0.5) and ws.holds_xy(0.30, -0.5, 0.0)
     assert not ws.holds_xy(0.30, -0.5, 0.01)
+    # the far edge, line by line: 0.65 m out in the middle, 0.53 at 0.45 m to either side
+    assert ws.far_edge_x_m(0.0) == pytest.approx(0.65)
+    assert ws.far_edge_x_m(0.45) == pytest.approx(0.53) == ws.far_edge_x_m(-0.45)
+    assert ws.far_edge_x_m(0.5) == pytest.approx(0.49) and ws.far_edge_x_m(0.6) is None
 
 
 def test_robot_config_error_is_a_trace_error() -> None:
